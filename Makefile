@@ -1,0 +1,45 @@
+# Every target sets itself up on a fresh machine (only Python 3.11 needed).
+# torch is installed as torch==2.13.0 *before* the [ml] extra: that takes the CPU build on disk
+# rather than pulling a multi-GB CUDA build (see DEVELOPERS.md).
+
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+PYTEST_ARGS ?=
+VCAN_RUN ?= ../shared/tools/vcan-run
+
+.PHONY: setup test lint typecheck unit demo bench vcan-test clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet torch==2.13.0
+	$(PY) -m pip install --quiet -e '.[ml,dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+lint: setup
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
+
+typecheck: setup
+	$(PY) -m mypy
+
+unit: setup
+	$(PY) -m pytest -n 2 $(PYTEST_ARGS)
+
+# The whole suite: lint and type checks fail it, then every test (vcan tests skip, visibly, where the
+# kernel has no SocketCAN; `make vcan-test` runs them inside a VM that has it).
+test: lint typecheck unit
+
+vcan-test: setup
+	$(VCAN_RUN) --setup
+	$(VCAN_RUN) --rw "$(CURDIR)" --timeout 900 -- $(CURDIR)/$(PY) -m pytest -p no:cacheprovider -m vcan -v tests
+
+bench: setup
+	$(PY) -m tools.bench
+
+clean:
+	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache .hypothesis

@@ -1,0 +1,1 @@
+"""The virtual hardware: peripheral models, plant physics, board firmware, hand assembly."""

@@ -1,0 +1,1 @@
+"""One module per ``dorahand`` subcommand; see :mod:`host_sdk.cli`."""

@@ -1,0 +1,1 @@
+"""Operator and developer tools: benchmarks (``python -m tools.bench``), soak runs, exports."""
