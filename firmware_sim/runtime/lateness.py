@@ -1,0 +1,90 @@
+"""Lateness statistics of a real-time clock: how long after its deadline each tick started."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+NS_PER_S = 1_000_000_000
+
+
+@dataclass(frozen=True)
+class LatenessSummary:
+    """A snapshot of :class:`LatenessStats`, in seconds."""
+
+    count: int
+    p50: float
+    p99: float
+    max: float
+    missed_ticks: int
+
+
+class LatenessStats:
+    """Lateness of ticks (start time minus deadline), in seconds.
+
+    ``p50`` and ``p99`` are computed over the most recent ``window`` samples (default one million,
+    about 17 minutes of a 1 kHz task) so that memory stays bounded in a long run; ``max`` and
+    ``count`` cover every sample. ``missed_ticks`` counts periodic ticks that were skipped because
+    the loop fell more than a whole period behind (the schedule then re-aligns with its grid rather
+    than running a burst of catch-up ticks).
+    """
+
+    def __init__(self, window: int = 1_000_000) -> None:
+        if window <= 0:
+            raise ValueError(f"window must be positive, got {window}")
+        self._samples: deque[int] = deque(maxlen=window)
+        self.count = 0
+        self._max_ns = 0
+        self.missed_ticks = 0
+
+    def record_ns(self, lateness_ns: int) -> None:
+        """Add one sample (negative values, i.e. early starts, count as 0)."""
+        lateness_ns = max(lateness_ns, 0)
+        self._samples.append(lateness_ns)
+        self.count += 1
+        self._max_ns = max(self._max_ns, lateness_ns)
+
+    def _percentile(self, q: float) -> float:
+        if not self._samples:
+            return 0.0
+        return float(np.percentile(np.fromiter(self._samples, dtype=np.int64), q)) / NS_PER_S
+
+    @property
+    def p50(self) -> float:
+        """Median lateness in seconds (0.0 with no samples)."""
+        return self._percentile(50.0)
+
+    @property
+    def p99(self) -> float:
+        """99th-percentile lateness in seconds (0.0 with no samples)."""
+        return self._percentile(99.0)
+
+    @property
+    def max(self) -> float:
+        """Largest lateness seen, in seconds."""
+        return self._max_ns / NS_PER_S
+
+    def summary(self) -> LatenessSummary:
+        """All figures at once (one percentile pass)."""
+        if self._samples:
+            arr = np.fromiter(self._samples, dtype=np.int64)
+            p50, p99 = (float(v) / NS_PER_S for v in np.percentile(arr, [50.0, 99.0]))
+        else:
+            p50 = p99 = 0.0
+        return LatenessSummary(self.count, p50, p99, self.max, self.missed_ticks)
+
+    def reset(self) -> None:
+        """Forget every sample."""
+        self._samples.clear()
+        self.count = 0
+        self._max_ns = 0
+        self.missed_ticks = 0
+
+    def __repr__(self) -> str:
+        s = self.summary()
+        return (
+            f"<LatenessStats n={s.count} p50={s.p50 * 1e3:.3f} ms p99={s.p99 * 1e3:.3f} ms "
+            f"max={s.max * 1e3:.3f} ms missed={s.missed_ticks}>"
+        )

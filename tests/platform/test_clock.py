@@ -1,0 +1,216 @@
+"""The runtime clock: ordering, integer tick grid, determinism, real-time pacing and lateness."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from firmware_sim.runtime import (
+    Clock,
+    ClockReentryError,
+    LatenessStats,
+    RealTimeClock,
+    Task,
+    VirtualClock,
+)
+
+
+def test_1khz_task_ticks_fall_exactly_on_the_grid() -> None:
+    clock = VirtualClock()
+    seen: list[int] = []
+    clock.call_every(0.001, lambda: seen.append(clock.now_ns), name="sampler")
+    for _ in range(1000):
+        clock.advance(0.001)  # 1000 float steps: no drift may creep in
+    assert len(seen) == 1001  # t = 0, 1 ms, ..., 1000 ms
+    assert seen == [k * 1_000_000 for k in range(1001)]
+    assert clock.now == 1.0
+
+
+def test_periodic_grid_with_phase_and_late_start() -> None:
+    clock = VirtualClock()
+    clock.advance(0.0105)
+    seen: list[float] = []
+    clock.call_every(0.002, lambda: seen.append(clock.now), name="t", phase_s=0.0005)
+    clock.advance(0.005)
+    # first grid point at or after 10.5 ms on 0.5 + 2k ms is 10.5 ms
+    assert seen == pytest.approx([0.0105, 0.0125, 0.0145])
+
+
+def test_equal_time_orders_by_priority_then_creation() -> None:
+    clock = VirtualClock()
+    order: list[str] = []
+    clock.call_at(0.01, lambda: order.append("b0"), name="b0")
+    clock.call_at(0.01, lambda: order.append("a-1"), name="a-1", priority=-1)
+    clock.call_every(0.005, lambda: order.append("p0"), name="p0")
+    clock.call_at(0.01, lambda: order.append("c0"), name="c0")
+    clock.call_at(0.01, lambda: order.append("d5"), name="d5", priority=5)
+    clock.run_until(0.01)
+    assert order == ["p0", "p0", "a-1", "b0", "p0", "c0", "d5"]
+
+
+def test_time_order_across_tasks() -> None:
+    clock = VirtualClock()
+    log: list[tuple[float, str]] = []
+    clock.call_every(0.003, lambda: log.append((clock.now, "slow")), name="slow")
+    clock.call_every(0.002, lambda: log.append((clock.now, "fast")), name="fast")
+    clock.advance(0.006)
+    times = [t for t, _ in log]
+    assert times == sorted(times)
+    assert [n for _, n in log] == ["slow", "fast", "fast", "slow", "fast", "slow", "fast"]
+
+
+def test_work_scheduled_inside_the_window_runs_in_the_same_advance() -> None:
+    clock = VirtualClock()
+    hits: list[float] = []
+
+    def first() -> None:
+        clock.call_later(0.002, lambda: hits.append(clock.now), name="second")
+
+    clock.call_later(0.001, first, name="first")
+    clock.advance(0.0031)
+    assert hits == pytest.approx([0.003])
+    assert clock.now == pytest.approx(0.0031)
+
+
+def test_cancel_stops_future_ticks_and_self_cancel_works() -> None:
+    clock = VirtualClock()
+    runs: list[float] = []
+    task: Task
+
+    def cb() -> None:
+        runs.append(clock.now)
+        if len(runs) == 3:
+            task.cancel()
+
+    task = clock.call_every(0.001, cb, name="t")
+    clock.advance(0.01)
+    assert len(runs) == 3 and task.cancelled and task.next_due_ns is None
+    one = clock.call_later(0.001, lambda: runs.append(-1.0), name="one")
+    one.cancel()
+    clock.advance(0.01)
+    assert -1.0 not in runs
+    assert clock.next_due_ns() is None
+
+
+def test_exception_propagates_and_leaves_schedule_intact() -> None:
+    clock = VirtualClock()
+    n = 0
+
+    def flaky() -> None:
+        nonlocal n
+        n += 1
+        if n == 2:
+            raise RuntimeError("boom")
+
+    clock.call_every(0.001, flaky, name="flaky")
+    with pytest.raises(RuntimeError, match="boom"):
+        clock.advance(0.005)
+    assert clock.now == pytest.approx(0.001)  # stopped where the failing tick ran
+    clock.advance(0.004)
+    assert n == 6
+
+
+def test_bad_arguments_are_rejected_with_clear_errors() -> None:
+    clock = VirtualClock()
+    with pytest.raises(ValueError, match="positive"):
+        clock.call_every(0.0, lambda: None, name="z")
+    with pytest.raises(ValueError, match="phase"):
+        clock.call_every(0.001, lambda: None, name="z", phase_s=0.001)
+    with pytest.raises(ValueError, match="negative"):
+        clock.call_later(-1.0, lambda: None, name="z")
+    with pytest.raises(ValueError, match="negative"):
+        clock.advance(-0.1)
+    clock.advance(1.0)
+    with pytest.raises(ValueError, match="backwards"):
+        clock.run_until(0.5)
+
+
+def test_reentrant_advance_is_refused() -> None:
+    clock = VirtualClock()
+    clock.call_later(0.001, lambda: clock.advance(0.001), name="bad")
+    with pytest.raises(ClockReentryError):
+        clock.advance(0.01)
+
+
+def test_call_at_in_the_past_runs_now() -> None:
+    clock = VirtualClock()
+    clock.advance(1.0)
+    hit: list[float] = []
+    clock.call_at(0.5, lambda: hit.append(clock.now), name="late")
+    clock.run_pending()
+    assert hit == [1.0]
+
+
+def test_same_seed_same_streams_and_children_independent() -> None:
+    a, b = VirtualClock(seed=7), VirtualClock(seed=7)
+    assert np.array_equal(a.rng.random(5), b.rng.random(5))
+    assert np.array_equal(a.child_rng("adc").random(5), b.child_rng("adc").random(5))
+    assert not np.array_equal(a.child_rng("adc").random(5), a.child_rng("hall").random(5))
+    assert not np.array_equal(
+        VirtualClock(seed=1).child_rng("adc").random(5), a.child_rng("adc").random(5)
+    )
+
+
+def test_both_clocks_implement_the_abstract_api() -> None:
+    assert isinstance(VirtualClock(), Clock)
+    assert isinstance(RealTimeClock(), Clock)
+
+
+def test_realtime_runs_a_1khz_task_for_the_requested_time() -> None:
+    clock = RealTimeClock()
+    task = clock.call_every(0.001, lambda: None, name="sampler")
+    clock.run(0.1)
+    assert 95 <= task.runs <= 101
+    assert 0.1 <= clock.now < 0.2
+    stats = clock.lateness.summary()
+    assert stats.count == task.runs
+    assert 0.0 <= stats.p50 <= stats.p99 <= stats.max
+    assert task.lateness is not None and task.lateness.count == task.runs
+    # the clock stands still between runs
+    frozen = clock.now
+    assert clock.now == frozen
+
+
+def test_realtime_stop_and_call_soon_threadsafe_from_another_thread() -> None:
+    clock = RealTimeClock()
+    got: list[str] = []
+
+    def other() -> None:
+        clock.call_soon_threadsafe(lambda: got.append("injected"))
+        clock.call_soon_threadsafe(clock.stop)
+
+    threading.Timer(0.02, other).start()
+    clock.call_later(5.0, lambda: got.append("never"), name="far")
+    clock.run_forever()
+    assert got == ["injected"]
+    assert clock.now < 1.0
+
+
+def test_realtime_skips_missed_ticks_instead_of_bursting() -> None:
+    clock = RealTimeClock()
+
+    stall = {"done": False}
+
+    def slow() -> None:
+        if not stall["done"]:
+            stall["done"] = True
+            time.sleep(0.0105)  # the stall a tick may suffer; not pacing
+
+    task = clock.call_every(0.001, slow, name="slow")
+    clock.run(0.03)
+    assert clock.lateness.missed_ticks >= 9
+    assert task.runs <= 22
+
+
+def test_lateness_stats_percentiles() -> None:
+    stats = LatenessStats()
+    for ns in range(1, 101):
+        stats.record_ns(ns * 1000)
+    s = stats.summary()
+    assert s.count == 100
+    assert s.p50 == pytest.approx(50.5e-6)
+    assert s.p99 == pytest.approx(99.01e-6)
+    assert s.max == pytest.approx(100e-6)
+    stats.record_ns(-5)
+    assert stats.summary().count == 101
