@@ -44,14 +44,17 @@ def _pty_link() -> Iterator[Link]:
             out += os.read(master, n - len(out))
         return out
 
-    closed = []
+    closed: list[int] = []
 
     def close() -> None:
         if not closed:
             closed.append(1)
             os.close(master)
 
-    yield Link(t, lambda b: os.write(master, b) and None, recv, close)
+    def send(data: bytes) -> None:
+        os.write(master, data)
+
+    yield Link(t, send, recv, close)
     t.close()
     close()
 
