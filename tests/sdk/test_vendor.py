@@ -109,7 +109,7 @@ def test_5f_gestures_are_refused_with_the_3f_list() -> None:
         gesture("WAVE")
 
 
-def _node(fingers, joints, kind, values, ms):  # type: ignore[no-untyped-def]
+def _node(fingers, joints, kind, values, ms):
     return {
         "control_num": len(fingers),
         "finger_id": fingers,
@@ -195,6 +195,6 @@ def test_joint_command_resolves_aliases_and_refuses_duplicates() -> None:
     with pytest.raises(ValueError, match="unknown joint 'thumb'"):
         JointCommand.create(0, {"thumb": 1})
     with pytest.raises(ValueError, match="not a number"):
-        JointCommand.create(0, {"L0": "ten"})  # type: ignore[dict-item]
+        JointCommand.create(0, {"L0": "ten"})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="out of range"):
         JointCommand.create(0, {"L0": float("nan")})
