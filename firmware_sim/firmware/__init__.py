@@ -1,0 +1,1 @@
+"""The boards' programs, written like firmware against the peripherals."""
