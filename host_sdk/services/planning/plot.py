@@ -43,7 +43,7 @@ def draw_plans(result: PlanningResult, plans: Sequence[GraspPlan], path: str | P
                 )
             ax.plot([cx], [cy], "o", color="tab:red", ms=4)
         ax.set_title(
-            f"r_n={plan.r_n_mm:.2f} mm\nA_n={plan.A_n_mm2:.0f} A_c={plan.A_c_mm2:.0f} mm²",
+            f"r_n={plan.r_n_mm:.3g} mm\nA_n={plan.A_n_mm2:.3g} A_c={plan.A_c_mm2:.3g} mm²",
             fontsize=7,
         )
         pad = 0.1 * span
