@@ -7,18 +7,19 @@ decode gives ``raw * scale + offset`` (an ``int`` where scale is 1 and offset 0)
 ``round((value - offset) / scale)``, so cantools reading our DBC agrees to the bit.
 
 Why generated code and not ``construct`` (the project's default for layouts) or cantools:
-measured on this machine (2 vCPUs, Python 3.11, construct 2.10.70, cantools 45.1), the same
-31 golden frames encoded and decoded in one run, median of 5:
+measured on this machine (2 vCPUs, Python 3.11, construct 2.10.70, cantools 45.1) by the
+``protocol_can_codec`` figure, encode + decode of the 66 golden vectors, median of 5 rounds,
+all in one run:
 
-| codec | encode + decode per second |
-| --- | --- |
-| this module (generated shifts, range-checked both ways) | ≈ 330 k frames/s |
-| cantools 45.1 (``strict`` encode, ``decode_choices=False``) | ≈ 65 k frames/s |
-| construct ``ByteSwapped(BitStruct)`` from the catalogue (no range checks) | ≈ 14 k frames/s |
+| codec | frames/s (all 66) | frames/s (the 42 without multiplexer) |
+| --- | --- | --- |
+| this module: generated shifts, range-checked both ways | 480 k | 514 k |
+| cantools 45.1 through our DBC (strict encode, ``decode_choices=False``) | 100 k | — |
+| construct ``ByteSwapped(BitStruct)`` (:mod:`protocol.can.layouts`), no range checks | — | 29 k |
 
-(python-can-notes.md found the same ratios: BitStruct about 5× slower than cantools, shifts about
-6× faster.) ``tools/figures/protocol_can.py`` re-measures this (figure ``protocol_can_codec``, with
-construct as an extra); :mod:`protocol.can.layouts` holds the construct version it uses.
+So the generated code is about 4.8× cantools and 18× construct (python-can-notes.md found the
+same order: BitStruct about 5× slower than cantools, shifts about 6× faster); construct stays as
+the executable second reading in :mod:`protocol.can.layouts`.
 
 Errors: unknown names or ids raise :class:`~protocol.errors.UnknownMessage`, a payload of the wrong
 length or an undefined multiplexer value :class:`~protocol.errors.PayloadError`, a value outside a
