@@ -1,0 +1,1 @@
+"""Pico (palm) board firmware."""
