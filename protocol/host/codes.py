@@ -52,7 +52,7 @@ class RejectCode(enum.IntEnum):
 
 def reject_code_for(exc: ProtocolError) -> RejectCode:
     """The reject code a device sends for a request that raised ``exc`` while decoding."""
-    from protocol.host.messages import ModeNotSupported
+    from protocol.host.messages import ModeNotSupported, ReadOnlyParameter, UnknownParameter
 
     if isinstance(exc, UnsupportedVersion):
         return RejectCode.BAD_VERSION
@@ -60,6 +60,10 @@ def reject_code_for(exc: ProtocolError) -> RejectCode:
         return RejectCode.UNKNOWN_MESSAGE
     if isinstance(exc, ModeNotSupported):
         return RejectCode.MODE_NOT_SUPPORTED
+    if isinstance(exc, UnknownParameter):
+        return RejectCode.UNKNOWN_PARAMETER
+    if isinstance(exc, ReadOnlyParameter):
+        return RejectCode.READ_ONLY
     if isinstance(exc, RangeError):
         return RejectCode.OUT_OF_RANGE
     if isinstance(exc, PayloadError | FrameError):

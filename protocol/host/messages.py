@@ -181,8 +181,9 @@ class Message(Record):
     __slots__ = ()
     TYPE: ClassVar[int] = -1
     DIRECTION: ClassVar[Direction] = Direction.TO_HAND
-    REPLY: ClassVar[str] = ""
-    """Name of the message that answers this one ("" for none); Ack or Reject otherwise."""
+    REPLY: ClassVar[str | None] = ""
+    """Name of the message that answers this one; "" means an Ack, None means no answer at all
+    (Heartbeat, and every hand → host message). A Reject may answer any request."""
 
 
 REGISTRY: dict[int, type[Message]] = {}
@@ -191,7 +192,7 @@ REGISTRY: dict[int, type[Message]] = {}
 M = TypeVar("M", bound=Message)
 
 
-def message(type_code: int, direction: Direction, reply: str = "") -> Any:
+def message(type_code: int, direction: Direction, reply: str | None = "") -> Any:
     """Register a message dataclass under ``type_code`` and derive its payload layout."""
 
     def register(cls: type[M]) -> type[M]:
@@ -203,7 +204,7 @@ def message(type_code: int, direction: Direction, reply: str = "") -> Any:
         cls._layout = cs.Struct(*[name / spec.layout() for name, spec in cls._specs], cs.Terminated)
         cls.TYPE = type_code
         cls.DIRECTION = direction
-        cls.REPLY = reply
+        cls.REPLY = reply if direction is Direction.TO_HAND else None
         REGISTRY[type_code] = cls
         return cls
 
@@ -219,9 +220,14 @@ def message_class(type_code: int) -> type[Message]:
 
 
 def reply_class(cls: type[Message]) -> type[Message] | None:
-    """The message class that answers ``cls`` (None: an Ack or a Reject answers it)."""
-    if not cls.REPLY:
+    """The message class that answers ``cls``: its reply, Ack, or None where nothing answers.
+
+    A Reject may answer any request instead.
+    """
+    if cls.REPLY is None:
         return None
+    if cls.REPLY == "":
+        return Ack
     for other in REGISTRY.values():
         if other.__name__ == cls.REPLY:
             return other
@@ -248,7 +254,7 @@ def decode(type_code: int, payload: bytes) -> Message:
     return guard(lambda: cls.from_raw(parsed), f"{cls.__name__} payload")
 
 
-def _tx(code: int, reply: str = "") -> Any:
+def _tx(code: int, reply: str | None = "") -> Any:
     return message(code, Direction.TO_HAND, reply)
 
 
@@ -565,7 +571,7 @@ class Welcome(Message):
     lease: LeaseRole = wire(Scalar("u8", 0, 2, enum=LeaseRole, doc="this client's lease role"))
 
 
-@_tx(0x03)
+@_tx(0x03, reply=None)
 @dataclass(frozen=True, slots=True)
 class Heartbeat(Message):
     """Keep-alive from the host; feeds the host watchdog (no reply)."""

@@ -72,9 +72,13 @@ def test_type_codes_are_unique_and_reply_names_resolve() -> None:
     assert len({c.TYPE for c in ALL_CLASSES}) == len(ALL_CLASSES)
     for cls in ALL_CLASSES:
         reply = messages.reply_class(cls)
-        if cls.REPLY:
+        if cls.DIRECTION is messages.Direction.TO_HOST or cls is messages.Heartbeat:
+            assert reply is None
+        else:
             assert reply is not None
             assert reply.DIRECTION is messages.Direction.TO_HOST
+    assert messages.reply_class(messages.Stop) is messages.Ack
+    assert messages.reply_class(messages.QueryMainVersion) is messages.MainVersion
     with pytest.raises(UnknownMessage):
         decode(0xEE, b"")
 
