@@ -59,7 +59,7 @@ def _member_notes(cls: type) -> dict[str, str]:
 
 def _enum_rows(cls: type[enum.IntEnum] | type[enum.IntFlag]) -> list[tuple[str, ...]]:
     notes = _member_notes(cls)
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for member in cls:
         value = f"`{int(member):#06x}`" if issubclass(cls, enum.IntFlag) else str(int(member))
         note = getattr(member, "description", "") or notes.get(member.name or "", "")
@@ -68,7 +68,7 @@ def _enum_rows(cls: type[enum.IntEnum] | type[enum.IntFlag]) -> list[tuple[str, 
 
 
 def _field_rows(cls: type[Record]) -> list[tuple[str, ...]]:
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for name, spec in cls.specs():
         lo, hi = spec.wire_size()
         size = f"{lo}" if lo == hi else f"{lo}…{hi}"
@@ -101,7 +101,7 @@ def _records() -> list[type[Record]]:
 
 
 def _target_rows() -> list[tuple[str, ...]]:
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for mode in (JointMode.POSITION, JointMode.CURRENT, JointMode.VELOCITY, JointMode.FORCE):
         for palm, where in ((False, "finger"), (True, "palm")):
             if palm and mode is not JointMode.POSITION:
@@ -117,7 +117,7 @@ def _target_rows() -> list[tuple[str, ...]]:
 
 
 def _limit_rows() -> list[tuple[str, ...]]:
-    rows = []
+    rows: list[tuple[str, ...]] = []
     for name, value in vars(limits).items():
         if name.isupper():
             rows.append((f"`{name}`", str(value)))
@@ -232,7 +232,7 @@ def markdown_section() -> str:
         *_table(("mode", "joint", "unit", "step", "range"), _target_rows()),
     ]
     lines += ["### Enumerations", ""]
-    for cls in (
+    enums: tuple[type[enum.IntEnum] | type[enum.IntFlag], ...] = (
         JointMode,
         ProductType,
         Posture,
@@ -241,9 +241,10 @@ def markdown_section() -> str:
         CanErrorState,
         ConfigState,
         FaultBits,
-    ):
-        lines += [f"**{cls.__name__}** — {_first_paragraph(cls)}", ""]
-        lines += _table(("value", "name", "meaning"), _enum_rows(cls))
+    )
+    for e in enums:
+        lines += [f"**{e.__name__}** — {_first_paragraph(e)}", ""]
+        lines += _table(("value", "name", "meaning"), _enum_rows(e))
     lines += [
         "### Reject codes",
         "",
