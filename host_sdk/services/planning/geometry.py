@@ -1,26 +1,34 @@
 """Vectorised geometry of the planner: candidates, the region R, its quality and the wrench test.
 
-Every function works on all candidates at once (leading axis ``M``). Conventions (seed 5.1, see
-planner-notes.md): the outline is counter-clockwise; edge m runs from V_m to V_{m+1}; its inward
-unit normal n_m is the edge direction turned by +90°; α = atan μ; the friction-cone edges at a
-contact are e_1 = R(+α)·n and e_2 = R(−α)·n (seed eq. 5.2).
+Conventions (seed 5.1, see planner-notes.md): the outline is counter-clockwise; edge m runs from
+V_m to V_{m+1}; its inward unit normal n_m is the edge direction turned by +90°; α = atan μ; the
+friction-cone edges at a contact are e_1 = R(+α)·n and e_2 = R(−α)·n (seed eq. 5.2).
 
 The region R of a candidate is the contact triangle intersected with the three forward friction
 cones placed at their contacts (nine half-planes). Each cone is first clipped to the triangle's
 interior angle at its contact (the chapter's disposition H), which leaves six half-planes
 ``a·p ≤ b`` with unit outward normals ``a``, two through each contact, and makes every vertex of R
 either a contact or the crossing of sides of two different cones.
+
+Layout (the reason this is fast). The kernels work on *rows × candidates* arrays: a short leading
+axis K (3 contacts, 6 lines, 12 crossings, 15 points, 20 line triples) and all candidates M along
+the last, contiguous axis, with x and y in separate arrays. Every arithmetic step is then one numpy
+call over K·M contiguous float64 values — no strided ``[..., 0]`` views, no ``np.stack`` of
+components — and a loop over the K rows of a constraint costs a handful of calls, not one per
+candidate. Quantities that depend on the edge only (the normals and cone edges) are 6-row tables
+gathered by edge index; the contacts are a (edges × points) table gathered by contact index.
 """
 
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
+Mask = NDArray[np.bool_]
 
 DEAD_BAND = 1e-9
 """Signed distances (mm) within this of a line count as on it (planner-notes.md item 4)."""
@@ -34,7 +42,8 @@ ARC_EPS = 1e-12
 AREA_EPS_MM2 = 1e-9
 """R has a non-empty interior when its area exceeds this (mm²); also bounds degenerate triangles."""
 
-_WRENCH_PAIRS = np.array(list(itertools.combinations(range(6), 2)), dtype=np.intp)  # 15
+_NXT = np.array([1, 2, 0])
+_PRV = np.array([2, 0, 1])
 
 
 @dataclass(frozen=True)
@@ -43,15 +52,36 @@ class Candidates:
 
     ``edges``: (M, 3) edge indices a < b < c. ``contacts``: (M, 3, 2) points in mm. ``normals``:
     (M, 3, 2) inward unit normals. ``params``: (M, 3) the fractions i/num along each edge.
+    ``table``: (n·num, 2) the distinct contact points (only 60 for the seed example), and
+    ``contact_ids``: (3, M) the row ``edge·num + i`` of each candidate contact in it.
     """
 
     edges: NDArray[np.intp]
     contacts: F64
     normals: F64
     params: F64
+    table: F64
+    contact_ids: NDArray[np.intp]
 
     def __len__(self) -> int:
         return len(self.edges)
+
+
+@dataclass(frozen=True)
+class Lines:
+    """Six half-planes ``ax·x + ay·y ≤ b`` per candidate, each array (6, M).
+
+    Rows 2k and 2k+1 are the two sides (lo, hi) of the clipped cone at contact k; ``ax``, ``ay``
+    is the unit outward normal and ``b`` the offset (mm).
+    """
+
+    ax: F64
+    ay: F64
+    b: F64
+
+    def take(self, columns: NDArray[np.intp]) -> Lines:
+        """The same lines for a subset of the candidates (contiguous copies)."""
+        return Lines(self.ax[:, columns], self.ay[:, columns], self.b[:, columns])
 
 
 def edge_normals(vertices: F64) -> F64:
@@ -64,18 +94,22 @@ def edge_normals(vertices: F64) -> F64:
 def build_candidates(vertices: F64, points_per_edge: int) -> Candidates:
     """Every unordered edge triple and every i, j, k in 0…num−1: C = V + (i/num)·D (notes item 3).
 
-    Order: edge triples lexicographically, then i, j, k nested (k fastest).
+    Order: edge triples lexicographically, then i, j, k nested (k fastest). The n·num distinct
+    contacts are computed once and gathered: a candidate is just three indices into that table.
     """
-    n = len(vertices)
+    n, num = len(vertices), points_per_edge
     d = np.roll(vertices, -1, axis=0) - vertices
     normals = edge_normals(vertices)
     triples = np.array(list(itertools.combinations(range(n), 3)), dtype=np.intp).reshape(-1, 3)
-    t = np.arange(points_per_edge, dtype=np.float64) / points_per_edge
-    grid = np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3)
+    t = np.arange(num, dtype=np.float64) / num
+    table = (vertices[:, None, :] + t[None, :, None] * d[:, None, :]).reshape(-1, 2)
+    grid = np.stack(np.meshgrid(*(np.arange(num),) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     edges = np.repeat(triples, len(grid), axis=0)
-    params = np.tile(grid, (len(triples), 1))
-    contacts = vertices[edges] + params[..., None] * d[edges]
-    return Candidates(edges, contacts, normals[edges], params)
+    point = np.tile(grid, (len(triples), 1))
+    ids = edges * num + point
+    return Candidates(
+        edges, table[ids], normals[edges], t[point], table, np.ascontiguousarray(ids.T)
+    )
 
 
 def _rotate(v: F64, angle: float) -> F64:
@@ -96,41 +130,85 @@ def triangle_area(contacts: F64) -> F64:
     return 0.5 * (u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
 
 
-def _cross2(u: F64, v: F64) -> F64:
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+@dataclass(frozen=True)
+class Contacts:
+    """Contacts and cone edges of M candidates in the rows × candidates layout, each (3, M)."""
+
+    x: F64
+    y: F64
+    e1x: F64
+    e1y: F64
+    e2x: F64
+    e2y: F64
+
+    @classmethod
+    def from_arrays(cls, contacts: F64, normals: F64, mu: float) -> Contacts:
+        """From (M, 3, 2) contacts and inward normals (the public array form)."""
+        e1, e2 = cone_edges(normals, mu)
+        rows = [contacts[..., 0], contacts[..., 1], e1[..., 0], e1[..., 1], e2[..., 0], e2[..., 1]]
+        return cls(*(np.ascontiguousarray(r.T) for r in rows))
+
+    @classmethod
+    def from_candidates(cls, cands: Candidates, vertices: F64, mu: float) -> Contacts:
+        """Gathered from the contact table and the per-edge cone-edge tables (no recompute)."""
+        e1, e2 = cone_edges(edge_normals(vertices), mu)
+        ids, edge = cands.contact_ids, cands.edges.T
+        return cls(
+            cands.table[:, 0][ids],
+            cands.table[:, 1][ids],
+            e1[:, 0][edge],
+            e1[:, 1][edge],
+            e2[:, 0][edge],
+            e2[:, 1][edge],
+        )
+
+    def take(self, columns: NDArray[np.intp]) -> Contacts:
+        """The same contacts for a subset of the candidates."""
+        return Contacts(*(getattr(self, f.name)[:, columns] for f in fields(self)))
 
 
-def _in_arc(x: F64, start: F64, end: F64) -> NDArray[np.bool_]:
+def signed_area(c: Contacts) -> F64:
+    """Signed contact-triangle area (M,) in mm², the same arithmetic as :func:`triangle_area`."""
+    ux, uy = c.x[1] - c.x[0], c.y[1] - c.y[0]
+    wx, wy = c.x[2] - c.x[0], c.y[2] - c.y[0]
+    return 0.5 * (ux * wy - uy * wx)
+
+
+Vec = tuple[F64, F64]
+
+
+def _in_arc(x: Vec, start: Vec, end: Vec) -> Mask:
     """Whether direction x lies in the arc from ``start`` counter-clockwise to ``end`` (< 180°)."""
-    return (_cross2(start, x) >= -ARC_EPS) & (_cross2(x, end) >= -ARC_EPS)
+    (xx, xy), (sx, sy), (ex, ey) = x, start, end
+    return (sx * xy - sy * xx >= -ARC_EPS) & (xx * ey - xy * ex >= -ARC_EPS)
 
 
-def halfplanes(contacts: F64, normals: F64, mu: float) -> tuple[F64, F64, NDArray[np.bool_]]:
-    """R as six half-planes ``a·p ≤ b``: the friction cones after disposition H.
+def clipped_cones(c: Contacts, area: F64) -> tuple[Lines, Mask]:
+    """R as six half-planes: the friction cones after disposition H, and which R can be non-empty.
 
     Disposition H (seed eq. 5.9, read from its prose) clips the friction cone at each contact to
-    the triangle's interior angle there; the three clipped cones intersect in R. Rows 2k and 2k+1
-    are the two sides of the clipped cone at contact k (unit outward normals ``a``, offsets ``b``
-    in mm). ``nonempty`` (M,) is False where some cone misses its interior angle (R is empty).
+    the triangle's interior angle there; the three clipped cones intersect in R. ``area`` is the
+    signed triangle area (M,). The returned mask (M,) is False where some cone misses its interior
+    angle or the triangle is degenerate (then R is empty): a cheap necessary condition that lets
+    the later stages run on the survivors only.
     """
-    e1, e2 = cone_edges(normals, mu)
-    nxt, prv = np.roll(contacts, -1, axis=1), np.roll(contacts, 1, axis=1)
-    ccw = (triangle_area(contacts) > 0)[:, None, None]
-    u, w = nxt - contacts, prv - contacts
-    t_start, t_end = np.where(ccw, u, w), np.where(ccw, w, u)  # interior angle, counter-clockwise
-    e2_in = _in_arc(e2, t_start, t_end)
-    ts_in = _in_arc(t_start, e2, e1)
-    lo = np.where(e2_in[..., None], e2, t_start)
-    hi = np.where(_in_arc(e1, t_start, t_end)[..., None], e1, t_end)
-    nonempty = (e2_in | ts_in).all(axis=1) & (np.abs(triangle_area(contacts)) > AREA_EPS_MM2)
-    lo = lo / np.linalg.norm(lo, axis=-1, keepdims=True)
-    hi = hi / np.linalg.norm(hi, axis=-1, keepdims=True)
-    a_lo = np.stack([lo[..., 1], -lo[..., 0]], axis=-1)  # cross(lo, p − C) ≥ 0
-    a_hi = np.stack([-hi[..., 1], hi[..., 0]], axis=-1)  # cross(p − C, hi) ≥ 0
-    a = np.stack([a_lo, a_hi], axis=2).reshape(len(contacts), 6, 2)
-    anchor = np.repeat(contacts, 2, axis=1)
-    b = (a * anchor).sum(axis=-1)
-    return a, b, nonempty
+    ux, uy = c.x[_NXT] - c.x, c.y[_NXT] - c.y
+    wx, wy = c.x[_PRV] - c.x, c.y[_PRV] - c.y
+    ccw = area > 0  # interior angle runs counter-clockwise from t_s to t_e
+    tsx, tsy = np.where(ccw, ux, wx), np.where(ccw, uy, wy)
+    tex, tey = np.where(ccw, wx, ux), np.where(ccw, wy, uy)
+    e1, e2, ts, te = (c.e1x, c.e1y), (c.e2x, c.e2y), (tsx, tsy), (tex, tey)
+    e2_in, ts_in, e1_in = _in_arc(e2, ts, te), _in_arc(ts, e2, e1), _in_arc(e1, ts, te)
+    nonempty = (e2_in | ts_in).all(axis=0) & (np.abs(area) > AREA_EPS_MM2)
+    lox, loy = np.where(e2_in, c.e2x, tsx), np.where(e2_in, c.e2y, tsy)
+    hix, hiy = np.where(e1_in, c.e1x, tex), np.where(e1_in, c.e1y, tey)
+    lo_n, hi_n = np.sqrt(lox * lox + loy * loy), np.sqrt(hix * hix + hiy * hiy)
+    m = c.x.shape[1]
+    ax, ay = np.empty((6, m)), np.empty((6, m))
+    ax[0::2], ay[0::2] = loy / lo_n, -(lox / lo_n)  # cross(lo, p − C) ≥ 0
+    ax[1::2], ay[1::2] = -(hiy / hi_n), hix / hi_n  # cross(p − C, hi) ≥ 0
+    px, py = np.repeat(c.x, 2, axis=0), np.repeat(c.y, 2, axis=0)
+    return Lines(ax, ay, ax * px + ay * py), nonempty
 
 
 # Vertices of R lie among the 3 apexes and the 12 crossings of sides of different cones.
@@ -151,141 +229,191 @@ _ON_LINE = np.array(
 _TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
 
 
-def region_vertices(contacts: F64, a: F64, b: F64) -> tuple[F64, NDArray[np.bool_]]:
-    """Candidate vertices (M, 15, 2) of R and which lie in all six half-planes (dead band)."""
-    a1, a2 = a[:, _CROSS[:, 0]], a[:, _CROSS[:, 1]]
-    b1, b2 = b[:, _CROSS[:, 0]], b[:, _CROSS[:, 1]]
-    det = a1[..., 0] * a2[..., 1] - a1[..., 1] * a2[..., 0]
-    ok = np.abs(det) > PARALLEL_SIN
-    inv = 1.0 / np.where(ok, det, 1.0)
-    x = (b1 * a2[..., 1] - b2 * a1[..., 1]) * inv
-    y = (a1[..., 0] * b2 - a2[..., 0] * b1) * inv
-    px = np.concatenate([contacts[..., 0], x], axis=1)
-    py = np.concatenate([contacts[..., 1], y], axis=1)
-    ok = np.concatenate([np.ones((len(a), 3), dtype=bool), ok], axis=1)
+@dataclass(frozen=True)
+class Vertices:
+    """Candidate vertices of R, each (15, M): 3 apexes then 12 crossings, and which are in R.
+
+    ``duplicate`` (6, M) flags lines that repeat an earlier line of the same candidate (two cones
+    clipped by one triangle side), so that a side of R is counted once.
+    """
+
+    x: F64
+    y: F64
+    ok: Mask
+    duplicate: Mask
+
+
+def region_vertices(c: Contacts, lines: Lines) -> Vertices:
+    """The 15 candidate vertices of R and which lie in all six half-planes (dead band).
+
+    Crossings use Cramer's rule on the 12 line pairs; pairs with |det| ≤ PARALLEL_SIN are not
+    vertices. Those near-parallel pairs are also the only ones that can be duplicates, so the
+    duplicate test runs on that (rare) sparse set instead of on all 12 pairs of every candidate.
+    """
+    ax, ay, b = lines.ax, lines.ay, lines.b
+    r1, r2 = _CROSS[:, 0], _CROSS[:, 1]
+    a1x, a1y, b1 = ax[r1], ay[r1], b[r1]
+    a2x, a2y, b2 = ax[r2], ay[r2], b[r2]
+    det = a1x * a2y - a1y * a2x
+    crossing = np.abs(det) > PARALLEL_SIN
+    inv = 1.0 / np.where(crossing, det, 1.0)
+    m = ax.shape[1]
+    px, py = np.empty((15, m)), np.empty((15, m))
+    px[:3], py[:3] = c.x, c.y
+    px[3:] = (b1 * a2y - b2 * a1y) * inv
+    py[3:] = (a1x * b2 - a2x * b1) * inv
+    ok = np.ones((15, m), dtype=bool)
+    ok[3:] = crossing
+    resid = np.empty((15, m))
+    tmp = np.empty((15, m))
     for h in range(6):
-        ok &= px * a[:, h, None, 0] + py * a[:, h, None, 1] - b[:, h, None] <= DEAD_BAND
-    return np.stack([px, py], axis=-1), ok
-
-
-_CROSS_TO_ROW = np.zeros((len(_CROSS), 6))
-_CROSS_TO_ROW[np.arange(len(_CROSS)), _CROSS[:, 1]] = 1.0
-
-
-def _duplicate_lines(a: F64, b: F64) -> NDArray[np.bool_]:
-    """(M, 6): rows that repeat an earlier row's line (two cones clipped by one triangle side)."""
-    a1, a2 = a[:, _CROSS[:, 0]], a[:, _CROSS[:, 1]]
-    same = (
-        (np.abs(a1[..., 0] * a2[..., 1] - a1[..., 1] * a2[..., 0]) <= PARALLEL_SIN)
-        & ((a1 * a2).sum(axis=-1) > 0)
-        & (np.abs(b[:, _CROSS[:, 0]] - b[:, _CROSS[:, 1]]) <= DEAD_BAND)
+        np.multiply(px, ax[h], out=resid)
+        np.multiply(py, ay[h], out=tmp)
+        resid += tmp
+        resid -= b[h]
+        ok &= resid <= DEAD_BAND
+    duplicate = np.zeros((6, m), dtype=bool)
+    p, q = np.nonzero(~crossing)
+    same = (a1x[p, q] * a2x[p, q] + a1y[p, q] * a2y[p, q] > 0) & (
+        np.abs(b1[p, q] - b2[p, q]) <= DEAD_BAND
     )
-    return same.astype(np.float64) @ _CROSS_TO_ROW > 0
+    duplicate[r2[p[same]], q[same]] = True
+    return Vertices(px, py, ok, duplicate)
 
 
-def area_centroid(a: F64, b: F64, pts: F64, ok: NDArray[np.bool_]) -> tuple[F64, F64]:
-    """Area (M,) in mm² and area centroid (M, 2) of R from its flagged vertices.
+def area_centroid(lines: Lines, v: Vertices) -> tuple[F64, F64, F64]:
+    """Area (M,) in mm² and area centroid x, y (M,) of R from its flagged vertices.
 
     R is split into one triangle per side, from a point inside (the vertices' mean) to that side's
     extreme vertices along it; this needs no angular sort. A point of line h at coordinate t along
-    it is b_h·a_h + t·τ_h, with τ_h = a_h turned by +90°.
+    it is b_h·a_h + t·τ_h, with τ_h = a_h turned by +90°. The extremes are masked reductions
+    (``where=``) over the five candidate vertices of each line, with no ±inf temporaries.
     """
-    w = ok.astype(np.float64)
-    count = np.maximum(w.sum(axis=1), 1.0)
-    inner = (pts * w[..., None]).sum(axis=1) / count[:, None]
-    ax, ay = a[..., 0], a[..., 1]
-    t = pts[:, _ON_LINE, 1] * ax[..., None] - pts[:, _ON_LINE, 0] * ay[..., None]  # (M, 6, 5)
-    on_ok = ok[:, _ON_LINE]
-    has = on_ok.any(axis=2)
-    t_hi = np.where(has, np.where(on_ok, t, -np.inf).max(axis=2), 0.0)
-    t_lo = np.where(has, np.where(on_ok, t, np.inf).min(axis=2), 0.0)
+    ax, ay, b = lines.ax, lines.ay, lines.b
+    w = v.ok.astype(np.float64)
+    count = np.maximum(w.sum(axis=0), 1.0)
+    inner_x = (v.x * w).sum(axis=0) / count
+    inner_y = (v.y * w).sum(axis=0) / count
+    t = v.y[_ON_LINE] * ax[:, None] - v.x[_ON_LINE] * ay[:, None]  # (6, 5, M)
+    on_ok = v.ok[_ON_LINE]
+    has = on_ok.any(axis=1)
+    t_hi = np.where(has, np.max(t, axis=1, where=on_ok, initial=-np.inf), 0.0)
+    t_lo = np.where(has, np.min(t, axis=1, where=on_ok, initial=np.inf), 0.0)
     length = t_hi - t_lo
-    height = b - inner[:, None, 0] * ax - inner[:, None, 1] * ay
-    part = 0.5 * np.maximum(height, 0.0) * np.maximum(length, 0.0)  # (M, 6)
-    part = np.where(_duplicate_lines(a, b), 0.0, part)
+    height = b - inner_x * ax - inner_y * ay
+    part = 0.5 * np.maximum(height, 0.0) * np.maximum(length, 0.0)  # (6, M)
+    part[v.duplicate] = 0.0
     t_sum = t_hi + t_lo
     mid_x = 2.0 * b * ax - t_sum * ay  # p_lo + p_hi, x
     mid_y = 2.0 * b * ay + t_sum * ax
-    area = part.sum(axis=1)
-    mx = ((part * mid_x).sum(axis=1) + area * inner[:, 0]) / 3.0
-    my = ((part * mid_y).sum(axis=1) + area * inner[:, 1]) / 3.0
-    safe = np.where(area > 0, area, 1.0)
-    centroid = np.where((area > 0)[:, None], np.stack([mx, my], axis=-1) / safe[:, None], inner)
-    return area, centroid
+    area = part.sum(axis=0)
+    mx = ((part * mid_x).sum(axis=0) + area * inner_x) / 3.0
+    my = ((part * mid_y).sum(axis=0) + area * inner_y) / 3.0
+    positive = area > 0
+    safe = np.where(positive, area, 1.0)
+    return area, np.where(positive, mx / safe, inner_x), np.where(positive, my / safe, inner_y)
 
 
-def clearance(a: F64, b: F64, points: F64) -> F64:
+def clearance(lines: Lines, x: F64, y: F64) -> F64:
     """Distance (M,) from each point to the nearest of its six lines (its boundary if inside)."""
-    return (b - (points[:, None, :] * a).sum(axis=-1)).min(axis=1)
+    return (lines.b - (x * lines.ax + y * lines.ay)).min(axis=0)
 
 
-def chebyshev_radius(a: F64, b: F64) -> tuple[F64, F64]:
-    """Largest inscribed circle of each R: radius (M,) and centre (M, 2), exactly.
+def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
+    """Largest inscribed circle of each R: radius (M,) and centre x, y (M,), exactly.
 
     The LP max r s.t. a_h·p + r ≤ b_h has an optimal vertex where three constraints are tight;
-    all 20 triples of the six sides are solved by Cramer's rule and the best feasible one is kept.
-    An empty R gives 0.
+    all 20 triples of the six sides are solved by Cramer's rule, as (20, M) arrays, and the best
+    feasible one is kept. An empty R gives 0.
     """
-    ax, ay = a[:, _TRIPLES, 0], a[:, _TRIPLES, 1]  # (M, 20, 3)
-    rhs = b[:, _TRIPLES]
+    ax, ay, b = lines.ax, lines.ay, lines.b
+    i, j, k = _TRIPLES[:, 0], _TRIPLES[:, 1], _TRIPLES[:, 2]
+    x0, x1, x2, y0, y1, y2 = ax[i], ax[j], ax[k], ay[i], ay[j], ay[k]
+    b0, b1, b2 = b[i], b[j], b[k]
     # Cofactors of the rows [ax, ay, 1]: det = Σ_i ax_i (ay_j − ay_k) over cyclic (i, j, k).
-    j, k = [1, 2, 0], [2, 0, 1]
-    cof_x = ay[..., j] - ay[..., k]
-    cof_y = ax[..., k] - ax[..., j]
-    cof_r = ax[..., j] * ay[..., k] - ax[..., k] * ay[..., j]
-    det = (ax * cof_x).sum(axis=-1)
+    cx0, cx1, cx2 = y1 - y2, y2 - y0, y0 - y1
+    cy0, cy1, cy2 = x2 - x1, x0 - x2, x1 - x0
+    cr0, cr1, cr2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    det = x0 * cx0 + x1 * cx1 + x2 * cx2
     ok = np.abs(det) > PARALLEL_SIN
     inv = 1.0 / np.where(ok, det, 1.0)
-    x = (rhs * cof_x).sum(axis=-1) * inv
-    y = (rhs * cof_y).sum(axis=-1) * inv
-    r = (rhs * cof_r).sum(axis=-1) * inv
+    x = (b0 * cx0 + b1 * cx1 + b2 * cx2) * inv
+    y = (b0 * cy0 + b1 * cy1 + b2 * cy2) * inv
+    r = (b0 * cr0 + b1 * cr1 + b2 * cr2) * inv
     for h in range(6):
-        ok &= x * a[:, h, None, 0] + y * a[:, h, None, 1] + r - b[:, h, None] <= DEAD_BAND
+        ok &= x * ax[h] + y * ay[h] + r - b[h] <= DEAD_BAND
     r = np.where(ok, r, -np.inf)
-    best = np.argmax(r, axis=1)[:, None]
-    radius = np.take_along_axis(r, best, axis=1)[:, 0]
-    centre = np.stack(
-        [np.take_along_axis(x, best, axis=1)[:, 0], np.take_along_axis(y, best, axis=1)[:, 0]],
-        axis=-1,
-    )
-    return np.where(np.isfinite(radius), np.maximum(radius, 0.0), 0.0), centre
+    best = np.argmax(r, axis=0)[None]
+    radius = np.take_along_axis(r, best, axis=0)[0]
+    cx = np.take_along_axis(x, best, axis=0)[0]
+    cy = np.take_along_axis(y, best, axis=0)[0]
+    return np.where(np.isfinite(radius), np.maximum(radius, 0.0), 0.0), cx, cy
 
 
-def wrench_force_closure(contacts: F64, normals: F64, mu: float) -> NDArray[np.bool_]:
+_WRENCH_PAIRS = np.array(list(itertools.combinations(range(6), 2)), dtype=np.intp)  # 15
+
+
+def wrench_closure(c: Contacts) -> Mask:
     """Exact 2-D force closure (M,): the six primitive wrenches positively span R³.
 
-    Wrenches (f_x, f_y, τ/L) of both cone edges at each contact, with the torque taken about the
-    contact centroid and scaled by the triangle's size L for conditioning. They positively span R³
-    iff no direction d ≠ 0 has d·w ≤ 0 for all six; such a d, if one exists, can be chosen normal
-    to two of them, so the 15 pairwise cross products are the only candidates to try.
+    Wrenches (f_x, f_y, τ/L) of both cone edges at each contact (rows e_1 of contacts 0–2, then
+    e_2), with the torque taken about the contact centroid and scaled by the triangle's size L for
+    conditioning. They positively span R³ iff no direction d ≠ 0 has d·w ≤ 0 for all six; such a
+    d, if one exists, can be chosen normal to two of them, so the 15 pairwise cross products are
+    the only candidates to try. The six dot products are folded into running max / min arrays
+    (15, M) in place instead of materialising a (15, 6, M) array.
     """
-    e1, e2 = cone_edges(normals, mu)
-    f = np.concatenate([e1, e2], axis=1)  # (M, 6, 2)
-    rel = contacts - contacts.mean(axis=1, keepdims=True)
-    size = np.sqrt((rel**2).sum(axis=-1)).max(axis=1)
-    rel = rel / np.where(size > 0, size, 1.0)[:, None, None]
-    rel = np.concatenate([rel, rel], axis=1)
-    w = np.stack([f[..., 0], f[..., 1], rel[..., 0] * f[..., 1] - rel[..., 1] * f[..., 0]])
-    w1, w2 = w[:, :, _WRENCH_PAIRS[:, 0]], w[:, :, _WRENCH_PAIRS[:, 1]]  # (3, M, 15)
-    dx = w1[1] * w2[2] - w1[2] * w2[1]
-    dy = w1[2] * w2[0] - w1[0] * w2[2]
-    dz = w1[0] * w2[1] - w1[1] * w2[0]
+    fx = np.concatenate([c.e1x, c.e2x])
+    fy = np.concatenate([c.e1y, c.e2y])
+    relx = c.x - (c.x[0] + c.x[1] + c.x[2]) / 3.0
+    rely = c.y - (c.y[0] + c.y[1] + c.y[2]) / 3.0
+    size = np.sqrt(relx * relx + rely * rely).max(axis=0)
+    scale = np.where(size > 0, size, 1.0)
+    relx, rely = relx / scale, rely / scale
+    relx, rely = np.concatenate([relx, relx]), np.concatenate([rely, rely])
+    w0, w1, w2 = fx, fy, relx * fy - rely * fx  # (6, M)
+    p, q = _WRENCH_PAIRS[:, 0], _WRENCH_PAIRS[:, 1]
+    dx = w1[p] * w2[q] - w2[p] * w1[q]
+    dy = w2[p] * w0[q] - w0[p] * w2[q]
+    dz = w0[p] * w1[q] - w1[p] * w0[q]
     norm = np.sqrt(dx * dx + dy * dy + dz * dz)
     valid = norm > PARALLEL_SIN
     inv = 1.0 / np.where(valid, norm, 1.0)
-    s = (
-        (dx * inv)[..., None] * w[0][:, None, :]
-        + (dy * inv)[..., None] * w[1][:, None, :]
-        + (dz * inv)[..., None] * w[2][:, None, :]
-    )  # (M, 15, 6)
-    separating = valid & ((s.max(axis=-1) <= DEAD_BAND) | (s.min(axis=-1) >= -DEAD_BAND))
-    return valid.any(axis=1) & ~separating.any(axis=1)
+    dx *= inv
+    dy *= inv
+    dz *= inv
+    s_max = np.full(dx.shape, -np.inf)
+    s_min = np.full(dx.shape, np.inf)
+    s, tmp = np.empty(dx.shape), np.empty(dx.shape)
+    for i in range(6):
+        np.multiply(dx, w0[i], out=s)
+        np.multiply(dy, w1[i], out=tmp)
+        s += tmp
+        np.multiply(dz, w2[i], out=tmp)
+        s += tmp
+        np.maximum(s_max, s, out=s_max)
+        np.minimum(s_min, s, out=s_min)
+    separating = valid & ((s_max <= DEAD_BAND) | (s_min >= -DEAD_BAND))
+    result: Mask = valid.any(axis=0) & ~separating.any(axis=0)
+    return result
 
 
-def region_polygon(contacts: F64, a: F64, b: F64) -> F64:
-    """The vertices (k, 2) of one candidate's R, counter-clockwise, deduplicated (for drawing)."""
-    pts, ok = region_vertices(contacts[None], a[None], b[None])
-    p = pts[0][ok[0]]
+def wrench_force_closure(contacts: F64, normals: F64, mu: float) -> Mask:
+    """:func:`wrench_closure` for (M, 3, 2) contacts and inward normals (the public form)."""
+    return wrench_closure(Contacts.from_arrays(contacts, normals, mu))
+
+
+def region_polygon(contacts: F64, normals: F64, mu: float) -> F64:
+    """The vertices (k, 2) of one candidate's R, counter-clockwise, deduplicated (for drawing).
+
+    ``contacts`` and ``normals`` are (3, 2); an empty R gives a (0, 2) array.
+    """
+    c = Contacts.from_arrays(contacts[None], normals[None], mu)
+    lines, nonempty = clipped_cones(c, signed_area(c))
+    if not nonempty[0]:
+        return np.zeros((0, 2))
+    v = region_vertices(c, lines)
+    p = np.stack([v.x[:, 0][v.ok[:, 0]], v.y[:, 0][v.ok[:, 0]]], axis=-1)
     if len(p) == 0:
         return np.zeros((0, 2))
     centre = p.mean(axis=0)

@@ -104,11 +104,7 @@ class GraspPlan:
 
     def region_mm(self) -> list[tuple[float, float]]:
         """The vertices of the region R (counter-clockwise, mm); empty when R is empty."""
-        contacts = np.array([self.contacts_mm])
-        a, b, nonempty = geometry.halfplanes(contacts, np.array([self.normals]), self.mu)
-        if not nonempty[0]:
-            return []
-        poly = geometry.region_polygon(contacts[0], a[0], b[0])
+        poly = geometry.region_polygon(np.array(self.contacts_mm), np.array(self.normals), self.mu)
         return [(float(x), float(y)) for x, y in poly]
 
     def as_dict(self) -> dict[str, object]:
@@ -173,29 +169,31 @@ def evaluate_candidates(
     fc = np.zeros(m, dtype=bool)
     r_n = np.zeros(m)
     a_n = np.zeros(m)
-    a_c = np.abs(geometry.triangle_area(cands.contacts))
+    a_c = np.zeros(m)
+    everyone = geometry.Contacts.from_candidates(cands, v, mu)
     for lo in range(0, m, CHUNK):
-        sl = slice(lo, min(lo + CHUNK, m))
-        c, nrm = cands.contacts[sl], cands.normals[sl]
+        c = everyone.take(np.arange(lo, min(lo + CHUNK, m)))
+        area = geometry.signed_area(c)
+        a_c[lo : lo + len(area)] = np.abs(area)
+        lines, keep = geometry.clipped_cones(c, area)
         if mode == "exact":
-            closed = geometry.wrench_force_closure(c, nrm, mu)
-            fc[sl] = closed
-            sel = np.flatnonzero(closed & (a_c[sl] > geometry.AREA_EPS_MM2))
-        else:
-            sel = np.flatnonzero(a_c[sl] > geometry.AREA_EPS_MM2)
+            closed = geometry.wrench_closure(c)
+            fc[lo : lo + len(area)] = closed
+            keep &= closed
+        # Only candidates whose R can be non-empty go on to the vertex enumeration.
+        sel = np.flatnonzero(keep)
         if len(sel) == 0:
             continue
-        a, b, nonempty = geometry.halfplanes(c[sel], nrm[sel], mu)
-        pts, ok = geometry.region_vertices(c[sel], a, b)
-        area, centroid = geometry.area_centroid(a, b, pts, ok)
-        inside = nonempty & (area > geometry.AREA_EPS_MM2)
+        cs, ls = c.take(sel), lines.take(sel)
+        region, gx, gy = geometry.area_centroid(ls, geometry.region_vertices(cs, ls))
+        inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
         idx = lo + sel[inside]
-        a_n[idx] = area[inside]
+        a_n[idx] = region[inside]
         if mode == "exact":
-            r_n[idx] = geometry.chebyshev_radius(a[inside], b[inside])[0]
+            r_n[idx] = geometry.chebyshev_radius(ls.take(inside))[0]
         else:
             fc[idx] = True
-            r_n[idx] = geometry.clearance(a[inside], b[inside], centroid[inside])
+            r_n[idx] = geometry.clearance(ls.take(inside), gx[inside], gy[inside])
     return CandidateEvaluation(cands, fc, r_n, a_n, a_c)
 
 
