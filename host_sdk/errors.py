@@ -16,6 +16,7 @@ are translated at the boundary with ``raise ... from``, so the original stays in
     ├── ProtocolViolation         the hand answered with something the protocol does not allow
     ├── CommandError              a command did not succeed
     │   ├── CommandRejected       the hand refused it: ``code``, ``reason`` (from protocol.host)
+    │   │   └── LeaseRejected     … because another client holds the lease (also LeaseError)
     │   └── CommandTimeout        no answer in time; names the command (also TimeoutError)
     ├── LeaseError                another client controls the hand (take over explicitly)
     ├── FingerNotPresent          a command names a finger that is not plugged in (also ValueError)
@@ -47,6 +48,7 @@ __all__ = [
     "FingerNotPresent",
     "InvalidUrl",
     "LeaseError",
+    "LeaseRejected",
     "ProtocolViolation",
     "StrategyError",
     "TransportError",
@@ -118,6 +120,10 @@ class CommandTimeout(CommandError, TimeoutError):
 
 class LeaseError(DoraHandError):
     """This client does not hold the control lease (another one does, or it was taken over)."""
+
+
+class LeaseRejected(CommandRejected, LeaseError):
+    """The hand refused a command because this client does not hold the control lease."""
 
 
 class FingerNotPresent(DoraHandError, ValueError):

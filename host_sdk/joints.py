@@ -37,6 +37,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+from protocol.host import limits
+
 __all__ = [
     "FORCE_TARGET_MAX_MN",
     "JOINT_RANGE_DEG",
@@ -51,24 +53,26 @@ __all__ = [
     "layout_for",
 ]
 
-JOINT_RANGE_DEG = 90.0
-"""Every joint moves within ±90° (hand-spec §1; the robot model's ±1.5708 rad)."""
+JOINT_RANGE_DEG = limits.FINGER_ANGLE_LIMIT_DEG
+"""Every joint of the 3F/2F hands moves within ±90° (hand-spec §1; the robot model's ±1.5708 rad).
+The protocol allows palm targets up to 150° for the 5F's differential palm; this SDK's 3F/2F
+tables keep the robot model's ±90° for the palm bases too."""
 
-JOINT0_CURRENT_MAX_MA = 700.0
+JOINT0_CURRENT_MAX_MA = float(limits.JOINT_CURRENT_LIMIT_MA[0])
 """Current cap of joint 0 (knuckle base), mA (vendor SDK, hand-spec §2)."""
 
-JOINT1_CURRENT_MAX_MA = 400.0
+JOINT1_CURRENT_MAX_MA = float(limits.JOINT_CURRENT_LIMIT_MA[1])
 """Current cap of joint 1 (outer joint), mA (vendor SDK, hand-spec §2)."""
 
-SPEED_MAX_DPS = 1000.0
+SPEED_MAX_DPS = limits.VELOCITY_LIMIT_DPS
 """Largest speed setting and velocity target, °/s: the vendor manual's factory ``max_speed``
 (vendor-and-peers §2.7). The joints themselves reach about 70 °/s (hand-spec §1); faster
 settings simply do not limit the motion."""
 
-FORCE_TARGET_MAX_MN = 20_000.0
-"""Largest force-mode target, mN: the range of a knuckle sensor module, 20 N (hand-spec §3).
-**Assumption**: the vendor demo refuses 3000 or more in unnamed units (the GUI says grams-force,
-i.e. about 29 N); the module cannot measure above 20 N, so a larger target could never settle."""
+FORCE_TARGET_MAX_MN = float(limits.FORCE_TARGET_MAX_MN)
+"""Largest force-mode target, mN: the vendor demo refuses 3000 or more on the GUI's grams-force
+axis, i.e. 29.4 N (protocol.host.limits). Note a knuckle module measures only up to 20 N
+(hand-spec §3), so targets above that cannot settle on a single module."""
 
 
 class Finger(IntEnum):
@@ -107,8 +111,9 @@ _PALM_MODES = frozenset({ControlMode.POSITION})
 class JointSpec:
     """One actuated joint: its names, its address on the hand and its limits.
 
-    ``min_deg``/``max_deg``: position range, °. ``max_current_ma``: current cap in mA, or None
-    for a palm joint (position only). ``modes``: the control modes it accepts.
+    ``min_deg``/``max_deg``: position range, °. ``max_current_ma``: the joint's current cap, mA
+    (by joint index: 700 for joint 0, 400 for joint 1; it bounds current targets and the max
+    current setting). ``modes``: the control modes it accepts (palm joints: position only).
     """
 
     name: str
@@ -117,7 +122,7 @@ class JointSpec:
     joint_id: int
     min_deg: float = -JOINT_RANGE_DEG
     max_deg: float = JOINT_RANGE_DEG
-    max_current_ma: float | None = None
+    max_current_ma: float = JOINT0_CURRENT_MAX_MA
     modes: frozenset[ControlMode] = field(default=_FINGER_MODES)
 
     @property
@@ -150,8 +155,7 @@ class JointSpec:
         if mode is ControlMode.POSITION:
             return (self.min_deg, self.max_deg)
         if mode is ControlMode.CURRENT:
-            cap = self.max_current_ma or 0.0
-            return (-cap, cap)
+            return (-self.max_current_ma, self.max_current_ma)
         if mode is ControlMode.VELOCITY:
             return (-SPEED_MAX_DPS, SPEED_MAX_DPS)
         return (0.0, FORCE_TARGET_MAX_MN)
@@ -200,7 +204,14 @@ def _finger_joints(finger: Finger) -> tuple[JointSpec, JointSpec]:
 
 
 _LEFT_BACK = JointSpec("finger_left_back_joint", "LP", Finger.PALM, 0, modes=_PALM_MODES)
-_RIGHT_BACK = JointSpec("finger_right_back_joint", "RP", Finger.PALM, 1, modes=_PALM_MODES)
+_RIGHT_BACK = JointSpec(
+    "finger_right_back_joint",
+    "RP",
+    Finger.PALM,
+    1,
+    max_current_ma=JOINT1_CURRENT_MAX_MA,
+    modes=_PALM_MODES,
+)
 
 
 @dataclass(frozen=True)
