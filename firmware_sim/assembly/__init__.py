@@ -1,0 +1,1 @@
+"""Assembly: firmware + peripherals + plant wired into boards, and boards into a hand variant."""

@@ -1,0 +1,233 @@
+"""A joint's control modes: the position → velocity → current cascade, and the force loop.
+
+Spec §4 and seed 3.3.3: position, velocity, current and force loops, each an integral-separated
+PID (:class:`~firmware_sim.firmware.control.pid.IntegralSeparatedPid`). Vendor mode numbers: 0
+position, 1 current, 2 velocity, 3 force.
+
+::
+
+    position ─► [pos PID] ───► v_ref ─┐ (clamped to ± speed limit, and by the soft angle limits)
+    force ────► [force PID] ─► v_ref ─┤
+    velocity ────────────────► v_ref ─┴► [vel PID] ─► i_ref ─┐ (clamped to ± current limit)
+    current ─────────────────────────────────────────► i_ref ─┴► [cur PID] + feed-forward
+                                                                              ─► duty (−1…+1)
+
+The force loop is closed on the knuckle module's combined force (eq. 3.3) *over the velocity
+loop* (admittance form): the force error asks for a speed. That gives the contact the velocity
+loop's damping and friction compensation — a force loop straight onto the current of a geared,
+back-EMF-compensated drive pressing a stiff object is an undamped mass-spring — and in free space
+the finger approaches the object at a bounded speed until the force builds up.
+
+All quantities are SI: rad, rad/s, A, N, and the duty as a fraction of the bridge supply. The
+current loop adds the motor's nominal voltage equation as feed-forward, ``(R·i_ref + k_e·N·ω) /
+V_supply``, the usual practice on motor drives: the PI then only corrects what the nominal model
+misses (winding heating, tolerances), and the loop follows a moving joint without leaning on its
+integral (which integral separation switches off for large errors).
+
+Switching modes is bumpless: the new outer loop takes over tracking the present measurement with
+the reference the old one was giving (setpoint tracking), and then sees its target as a step. Soft
+angle limits act in every mode: a position target is clamped into them; in the other
+modes a reference that pushes the joint further out past a limit is cut (``limit_hits`` counts
+the times a limit was reached). The speed limit holds in every mode: in current mode a joint
+running faster than it hands over to the velocity loop until it is back under the limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+from firmware_sim.firmware.control.pid import IntegralSeparatedPid, PidGains
+
+_NO_CLAMP, _SPEED_CLAMP, _LIMIT_BRAKE = 0, 1, 2
+
+
+class ControlMode(IntEnum):
+    """Joint control modes, numbered as in the vendor SDK; ``OFF`` = bridge off (coast)."""
+
+    POSITION = 0
+    CURRENT = 1
+    VELOCITY = 2
+    FORCE = 3
+    OFF = 255
+
+
+@dataclass
+class JointLimits:
+    """Run-time limits of one joint (SI). ``current_limit_a`` is the one in force (after
+    derating)."""
+
+    speed_limit_rad_s: float
+    current_limit_a: float
+    soft_min_rad: float = -math.pi / 2
+    soft_max_rad: float = math.pi / 2
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """The four loops' gains (SI: position 1/s; velocity A per rad/s; current duty per A; force
+    rad/s per N)."""
+
+    position: PidGains
+    velocity: PidGains
+    current: PidGains
+    force: PidGains
+
+
+class JointCascade:
+    """The controller of one joint, sampled every ``dt`` seconds."""
+
+    def __init__(
+        self,
+        gains: CascadeGains,
+        limits: JointLimits,
+        *,
+        dt: float,
+        emf_feedforward_v_per_rad_s: float,
+        resistance_feedforward_ohm: float,
+        supply_v: float,
+        separation: bool = True,
+        velocity_filter_s: float = 0.0,
+    ) -> None:
+        self.limits = limits
+        self.dt = dt
+        self.emf_v_per_rad_s = emf_feedforward_v_per_rad_s
+        self.resistance_ohm = resistance_feedforward_ohm
+        self.supply_v = supply_v
+        big = 1e9
+        self.position = IntegralSeparatedPid(
+            gains.position, dt=dt, output_limits=(-big, big), separation=separation
+        )
+        self.velocity = IntegralSeparatedPid(
+            gains.velocity,
+            dt=dt,
+            output_limits=(-big, big),
+            separation=separation,
+            derivative_filter_s=velocity_filter_s,
+        )
+        self.current = IntegralSeparatedPid(
+            gains.current, dt=dt, output_limits=(-1.0, 1.0), separation=separation
+        )
+        self.force = IntegralSeparatedPid(
+            gains.force, dt=dt, output_limits=(-big, big), separation=separation
+        )
+        self.mode = ControlMode.OFF
+        self.target = 0.0
+        self.velocity_ref = 0.0
+        self.current_ref = 0.0
+        self.duty = 0.0
+        self.limit_hits = 0
+        self._at_limit = False
+        self._clamp = _NO_CLAMP
+        self.current_limited = False
+
+    def set_gains(self, gains: CascadeGains) -> None:
+        """New gains for all four loops (bumpless)."""
+        self.position.set_gains(gains.position)
+        self.velocity.set_gains(gains.velocity)
+        self.current.set_gains(gains.current)
+        self.force.set_gains(gains.force)
+
+    def set_mode(
+        self, mode: ControlMode, target: float, *, angle: float, velocity: float, force: float
+    ) -> None:
+        """Change mode (and target) without a bump, from the present measurements."""
+        if mode is ControlMode.POSITION:
+            target = min(max(target, self.limits.soft_min_rad), self.limits.soft_max_rad)
+        if mode is not self.mode:
+            if mode is ControlMode.POSITION:
+                self.position.transfer(self.velocity_ref, angle, angle)
+                if self.mode not in (ControlMode.POSITION, ControlMode.VELOCITY):
+                    self.velocity.transfer(self.current_ref, self.velocity_ref, velocity)
+            elif mode is ControlMode.VELOCITY:
+                if self.mode is not ControlMode.POSITION:
+                    self.velocity.transfer(self.current_ref, velocity, velocity)
+            elif mode is ControlMode.FORCE:
+                self.force.transfer(self.velocity_ref, force, force)
+                if self.mode is not ControlMode.POSITION:
+                    self.velocity.transfer(self.current_ref, velocity, velocity)
+            elif mode is ControlMode.OFF:
+                self.current.reset()
+                self.current_ref = self.velocity_ref = self.duty = 0.0
+            if self.mode is ControlMode.OFF and mode is not ControlMode.OFF:
+                self.current.reset()
+                self.velocity_ref = velocity if mode is ControlMode.POSITION else self.velocity_ref
+            self.mode = mode
+        self.target = target
+
+    def update(self, angle: float, velocity: float, current: float, force: float) -> float:
+        """One sample from the filtered measurements (rad, rad/s, A, N); returns the duty."""
+        mode = self.mode
+        lim = self.limits
+        if mode is ControlMode.OFF:
+            self.duty = 0.0
+            return 0.0
+        vmax = lim.speed_limit_rad_s
+        imax = lim.current_limit_a
+        hi_out = angle >= lim.soft_max_rad
+        lo_out = angle <= lim.soft_min_rad
+        at_limit = hi_out or lo_out
+        if at_limit and not self._at_limit:
+            self.limit_hits += 1
+        self._at_limit = at_limit
+        if mode is ControlMode.CURRENT:
+            i_ref = self.target
+            vel = self.velocity
+            if (hi_out and i_ref > 0.0) or (lo_out and i_ref < 0.0):
+                # Past a soft limit: the velocity loop brakes the joint to rest, never pushes on.
+                if hi_out:
+                    vel.set_output_limits(-imax, 0.0)
+                else:
+                    vel.set_output_limits(0.0, imax)
+                if self._clamp != _LIMIT_BRAKE:
+                    vel.reset()
+                i_ref = vel.update(0.0, velocity)
+                self._clamp = _LIMIT_BRAKE
+            elif velocity > vmax or velocity < -vmax:
+                # Speed clamp: the velocity loop takes over (and may brake) while the joint runs
+                # faster than the limit; it never pushes harder than the current target.
+                if velocity > 0.0:
+                    v_lim = vmax
+                    vel.set_output_limits(-imax, max(i_ref, 0.0))
+                else:
+                    v_lim = -vmax
+                    vel.set_output_limits(min(i_ref, 0.0), imax)
+                if self._clamp != _SPEED_CLAMP:
+                    vel.transfer(i_ref, velocity, velocity)
+                i_ref = vel.update(v_lim, velocity)
+                self._clamp = _SPEED_CLAMP
+            else:
+                self._clamp = _NO_CLAMP
+            self.velocity_ref = velocity
+        else:
+            if mode is ControlMode.POSITION:
+                pos = self.position
+                pos.set_output_limits(-vmax, vmax)
+                v_ref = pos.update(self.target, angle)
+            elif mode is ControlMode.FORCE:
+                f = self.force
+                f.set_output_limits(-vmax, vmax)
+                v_ref = f.update(self.target, force)
+            else:
+                v_ref = self.target
+            v_ref = -vmax if v_ref < -vmax else (vmax if v_ref > vmax else v_ref)
+            if (hi_out and v_ref > 0.0) or (lo_out and v_ref < 0.0):
+                v_ref = 0.0
+            self.velocity_ref = v_ref
+            vel = self.velocity
+            vel.set_output_limits(-imax, imax)
+            i_ref = vel.update(v_ref, velocity)
+        limited = False
+        if i_ref > imax:
+            i_ref, limited = imax, True
+        elif i_ref < -imax:
+            i_ref, limited = -imax, True
+        self.current_limited = limited or self.velocity.saturated
+        self.current_ref = i_ref
+        cur = self.current
+        ff = (self.emf_v_per_rad_s * velocity + self.resistance_ohm * i_ref) / self.supply_v
+        cur.set_output_limits(-1.0 - ff, 1.0 - ff)
+        duty = cur.update(i_ref, current) + ff
+        self.duty = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
+        return self.duty

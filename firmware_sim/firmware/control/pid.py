@@ -1,0 +1,177 @@
+"""Integral-separated PID (seed 3.3.3; spec §4) with anti-windup, output limits, bumpless transfer.
+
+The board's loops are "integral-separated" PIDs: the integral term works only while the error is
+small; far from the target the loop runs as PD (seed 3.3.3: "loop control of position, velocity,
+current and force based on the integral-separated PID method"). In the textbook form
+
+    u = Kp·e + β·Ki·Σe·Δt + Kd·de/dt,   β = 1 if |e| < ε else 0,
+
+with ε the integral band (``integral_band``, in the error's unit). Outside the band the integral
+is neither applied nor accumulated: it keeps the value it had (a load it learnt holding still is
+not lost by a long move) and comes back when the error re-enters the band.
+
+Details a control engineer expects:
+
+* **derivative on the measurement**, not the error (no kick on a setpoint step), through a
+  first-order low-pass of time constant ``derivative_filter_s``;
+* **anti-windup** by conditional integration (no accumulation while the output is saturated in the
+  direction the error pushes) and an integral clamp to the output range;
+* **output limits** that may change at run time (a current limit lowered by thermal derating);
+* **bumpless transfer**: :meth:`IntegralSeparatedPid.transfer` starts the loop at a given output.
+  Inside the band the difference is put into the integral; outside it into a transfer bias that
+  decays with ``transfer_decay_s``, so switching control modes never steps the output;
+* ``separation=False`` gives the plain PID (the integral always acts) with the same limits and
+  anti-windup, for comparisons on the same plant and gains.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Gains of one loop, in the loop's own units (output per error unit; ``ki`` per s, ``kd``·s).
+
+    ``integral_band``: |error| below which the integral acts (error units); ``math.inf`` = always.
+    """
+
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+    integral_band: float = math.inf
+
+
+class IntegralSeparatedPid:
+    """One PID loop sampled every ``dt`` seconds."""
+
+    __slots__ = (
+        "_alpha_bias",
+        "_alpha_d",
+        "_bias",
+        "_d_state",
+        "_dt",
+        "_integral",
+        "_last_measurement",
+        "gains",
+        "in_band",
+        "out_max",
+        "out_min",
+        "output",
+        "saturated",
+        "separation",
+    )
+
+    def __init__(
+        self,
+        gains: PidGains,
+        *,
+        dt: float,
+        output_limits: tuple[float, float],
+        derivative_filter_s: float = 0.0,
+        transfer_decay_s: float = 0.05,
+        separation: bool = True,
+    ) -> None:
+        if dt <= 0.0:
+            raise ValueError(f"sample period must be positive, got {dt}")
+        self.gains = gains
+        self.separation = separation
+        self._dt = dt
+        self.out_min, self.out_max = -math.inf, math.inf
+        self.set_output_limits(*output_limits)
+        self._alpha_d = 1.0 if derivative_filter_s <= 0.0 else dt / (derivative_filter_s + dt)
+        self._alpha_bias = math.exp(-dt / transfer_decay_s) if transfer_decay_s > 0.0 else 0.0
+        self._integral = 0.0
+        self._bias = 0.0
+        self._d_state = 0.0
+        self._last_measurement: float | None = None
+        self.output = 0.0
+        self.saturated = False
+        self.in_band = False
+
+    @property
+    def dt(self) -> float:
+        """Sample period, s."""
+        return self._dt
+
+    @property
+    def integral_term(self) -> float:
+        """The integral's contribution ``Ki·Σe·Δt`` when it acts (output units)."""
+        return self.gains.ki * self._integral
+
+    def set_gains(self, gains: PidGains) -> None:
+        """Change the gains, keeping the integral term's value (no bump)."""
+        term = self.integral_term
+        self.gains = gains
+        self._integral = term / gains.ki if gains.ki > 0.0 else 0.0
+
+    def set_output_limits(self, out_min: float, out_max: float) -> None:
+        """Set the output range (it may shrink while running: the integral is clamped to it)."""
+        if not out_min <= out_max:
+            raise ValueError(f"output limits reversed: {out_min} > {out_max}")
+        self.out_min, self.out_max = out_min, out_max
+
+    def reset(self) -> None:
+        """Forget the integral, the bias and the derivative history; output 0."""
+        self._integral = 0.0
+        self._bias = 0.0
+        self._d_state = 0.0
+        self._last_measurement = None
+        self.output = 0.0
+
+    def transfer(self, output: float, setpoint: float, measurement: float) -> None:
+        """Bumpless start: make the next :meth:`update` (same setpoint and measurement) give
+        ``output``."""
+        g = self.gains
+        e = setpoint - measurement
+        self._last_measurement = measurement
+        self._d_state = 0.0
+        p = g.kp * e
+        if (not self.separation or abs(e) < g.integral_band) and g.ki > 0.0:
+            self._integral = (output - p) / g.ki
+            self._bias = 0.0
+        else:
+            self._bias = output - p - (0.0 if self.separation else g.ki * self._integral)
+        self.output = output
+
+    def update(self, setpoint: float, measurement: float) -> float:
+        """One sample: returns the limited output."""
+        g = self.gains
+        dt = self._dt
+        e = setpoint - measurement
+        last = self._last_measurement
+        if last is None or g.kd == 0.0:
+            d = 0.0
+        else:
+            raw = -(measurement - last) / dt
+            self._d_state += (raw - self._d_state) * self._alpha_d
+            d = g.kd * self._d_state
+        self._last_measurement = measurement
+        self._bias *= self._alpha_bias
+        lo, hi = self.out_min, self.out_max
+        in_band = (not self.separation) or abs(e) < g.integral_band
+        self.in_band = in_band
+        u_pd = g.kp * e + d + self._bias
+        if in_band and g.ki > 0.0:
+            i_term = g.ki * self._integral
+            u_try = u_pd + i_term
+            # Conditional integration: accumulate unless saturated and pushed further out.
+            if not ((u_try >= hi and e > 0.0) or (u_try <= lo and e < 0.0)):
+                self._integral += e * dt
+                i_max = (hi - lo) / g.ki if math.isfinite(hi - lo) else math.inf
+                if self._integral > i_max:
+                    self._integral = i_max
+                elif self._integral < -i_max:
+                    self._integral = -i_max
+            u = u_pd + g.ki * self._integral
+        else:
+            u = u_pd
+        if u > hi:
+            u, self.saturated = hi, True
+        elif u < lo:
+            u, self.saturated = lo, True
+        else:
+            self.saturated = False
+        self.output = u
+        return u

@@ -1,0 +1,1 @@
+"""The finger board's firmware: sampling, control, protection, CAN stack, NVM."""

@@ -1,0 +1,93 @@
+"""The spring-plunger overload clutch between each joint and its drive (seed 3.2.1, eq. 3.2).
+
+A spring plunger on the drive side sits in one of ``groove_count`` V-grooves of a coupling ring on
+the joint side. It transmits torque up to ``T_max = F_T·r_c = F_p·r_c / sin θ`` (eq. 3.2), with F_p
+the plunger's spring force, r_c the coupling radius and θ half the groove angle. Above T_max the
+plunger is pushed out of its groove and the joint runs free of the drive; while it rides over the
+ring it drags with ``μ·F_p·r_c``. When the torque falls below T_max it drops into the nearest
+groove,
+which may be one or more grooves from where it started: the joint then sits ``k·pitch`` away from
+the drive.
+
+The seed gives the formula but no F_p, r_c, θ or groove count: the values are assumptions chosen so
+that T_max is about 1.4 × each joint's drive torque at its current limit (the motor must not slip
+its
+own clutch in normal use; a stalled motor at full voltage, far above the limit, can).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class PlungerClutchParams:
+    """Spring plunger clutch geometry (assumptions; formula from seed eq. 3.2)."""
+
+    plunger_force_n: float
+    coupling_radius_m: float
+    groove_half_angle_rad: float
+    groove_count: int = 24
+    land_friction_coefficient: float = 0.15
+
+    @property
+    def max_torque_nm(self) -> float:
+        """T_max = F_p·r_c / sin θ (seed eq. 3.2), in N·m."""
+        return self.plunger_force_n * self.coupling_radius_m / math.sin(self.groove_half_angle_rad)
+
+    @property
+    def groove_pitch_rad(self) -> float:
+        """Angle between neighbouring grooves, in rad."""
+        return 2.0 * math.pi / self.groove_count
+
+    @property
+    def slip_drag_nm(self) -> float:
+        """Drag while the plunger rides over the ring: μ·F_p·r_c, in N·m."""
+        return self.land_friction_coefficient * self.plunger_force_n * self.coupling_radius_m
+
+
+JOINT0_CLUTCH = PlungerClutchParams(
+    plunger_force_n=120.0, coupling_radius_m=0.011, groove_half_angle_rad=math.radians(20.0)
+)
+"""T_max ≈ 3.86 N·m (assumed 120 N heavy spring plunger at r_c = 11 mm, θ = 20°)."""
+
+JOINT1_CLUTCH = PlungerClutchParams(
+    plunger_force_n=75.0, coupling_radius_m=0.008, groove_half_angle_rad=math.radians(20.0)
+)
+"""T_max ≈ 1.75 N·m (assumed 75 N spring plunger at r_c = 8 mm, θ = 20°)."""
+
+
+class PlungerClutch:
+    """State of one clutch: engaged or slipping, and the groove offset between drive and joint.
+
+    ``offset_grooves`` counts grooves (positive: the joint sits ahead of the drive in +q); the joint
+    angle is ``drive_angle + offset_grooves·pitch`` whenever the clutch is engaged.
+    """
+
+    __slots__ = ("engaged", "offset_grooves", "params", "slip_count")
+
+    def __init__(self, params: PlungerClutchParams) -> None:
+        self.params = params
+        self.engaged = True
+        self.offset_grooves = 0
+        self.slip_count = 0
+
+    @property
+    def offset_rad(self) -> float:
+        """Angle between joint and drive, in rad (a multiple of the groove pitch)."""
+        return self.offset_grooves * self.params.groove_pitch_rad
+
+    def release(self) -> None:
+        """The plunger leaves its groove."""
+        if self.engaged:
+            self.engaged = False
+            self.slip_count += 1
+
+    def seat(self, relative_angle_rad: float) -> float:
+        """Drop into the groove nearest to ``joint − drive`` and return that groove's exact
+        angle."""
+        pitch = self.params.groove_pitch_rad
+        self.offset_grooves = round(relative_angle_rad / pitch)
+        self.engaged = True
+        return self.offset_grooves * pitch
