@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,21 +51,43 @@ _PRV = np.array([2, 0, 1])
 class Candidates:
     """All contact triples of a search (seed algorithm 4, lines 2–20).
 
-    ``edges``: (M, 3) edge indices a < b < c. ``contacts``: (M, 3, 2) points in mm. ``normals``:
-    (M, 3, 2) inward unit normals. ``params``: (M, 3) the fractions i/num along each edge.
-    ``table``: (n·num, 2) the distinct contact points (only 60 for the seed example), and
-    ``contact_ids``: (3, M) the row ``edge·num + i`` of each candidate contact in it.
+    Stored compactly: ``triples`` (T, 3) the edge triples a < b < c, ``table`` (n·num, 2) the
+    distinct contact points (only 60 for the seed example), ``edge_normals`` (n, 2) and
+    ``contact_ids`` (3, M), the row ``edge·num + i`` of each candidate contact in ``table``.
+    The per-candidate arrays ``edges`` (M, 3), ``contacts`` (M, 3, 2) in mm, ``normals``
+    (M, 3, 2) inward unit normals and ``params`` (M, 3) fractions i/num are gathered from these
+    on first use (the planner itself only needs them for the few plans it reports).
     """
 
-    edges: NDArray[np.intp]
-    contacts: F64
-    normals: F64
-    params: F64
+    triples: NDArray[np.intp]
+    points_per_edge: int
     table: F64
+    edge_normals: F64
     contact_ids: NDArray[np.intp]
 
     def __len__(self) -> int:
-        return len(self.edges)
+        return self.contact_ids.shape[1]
+
+    @cached_property
+    def edges(self) -> NDArray[np.intp]:
+        """(M, 3) edge index of each contact."""
+        return np.ascontiguousarray(self.contact_ids.T // self.points_per_edge)
+
+    @cached_property
+    def contacts(self) -> F64:
+        """(M, 3, 2) contact points in mm."""
+        return self.table[self.contact_ids.T]
+
+    @cached_property
+    def normals(self) -> F64:
+        """(M, 3, 2) inward unit normals at the contacts."""
+        return self.edge_normals[self.edges]
+
+    @cached_property
+    def params(self) -> F64:
+        """(M, 3) fraction i/num of each contact along its edge."""
+        i = self.contact_ids.T % self.points_per_edge
+        return np.arange(self.points_per_edge, dtype=np.float64)[i] / self.points_per_edge
 
 
 @dataclass(frozen=True)
@@ -95,21 +118,17 @@ def build_candidates(vertices: F64, points_per_edge: int) -> Candidates:
     """Every unordered edge triple and every i, j, k in 0…num−1: C = V + (i/num)·D (notes item 3).
 
     Order: edge triples lexicographically, then i, j, k nested (k fastest). The n·num distinct
-    contacts are computed once and gathered: a candidate is just three indices into that table.
+    contacts are computed once; a candidate is just three indices into that table, built by
+    broadcasting (T, 1) edge rows against the (1, num³) grid of point indices.
     """
     n, num = len(vertices), points_per_edge
     d = np.roll(vertices, -1, axis=0) - vertices
-    normals = edge_normals(vertices)
     triples = np.array(list(itertools.combinations(range(n), 3)), dtype=np.intp).reshape(-1, 3)
     t = np.arange(num, dtype=np.float64) / num
     table = (vertices[:, None, :] + t[None, :, None] * d[:, None, :]).reshape(-1, 2)
-    grid = np.stack(np.meshgrid(*(np.arange(num),) * 3, indexing="ij"), axis=-1).reshape(-1, 3)
-    edges = np.repeat(triples, len(grid), axis=0)
-    point = np.tile(grid, (len(triples), 1))
-    ids = edges * num + point
-    return Candidates(
-        edges, table[ids], normals[edges], t[point], table, np.ascontiguousarray(ids.T)
-    )
+    grid = np.indices((num, num, num)).reshape(3, -1)  # (3, num³): i, j, k, k fastest
+    ids = (triples.T[:, :, None] * num + grid[:, None, :]).reshape(3, -1)
+    return Candidates(triples, num, table, edge_normals(vertices), ids)
 
 
 def _rotate(v: F64, angle: float) -> F64:
@@ -149,10 +168,11 @@ class Contacts:
         return cls(*(np.ascontiguousarray(r.T) for r in rows))
 
     @classmethod
-    def from_candidates(cls, cands: Candidates, vertices: F64, mu: float) -> Contacts:
+    def from_candidates(cls, cands: Candidates, mu: float) -> Contacts:
         """Gathered from the contact table and the per-edge cone-edge tables (no recompute)."""
-        e1, e2 = cone_edges(edge_normals(vertices), mu)
-        ids, edge = cands.contact_ids, cands.edges.T
+        e1, e2 = cone_edges(cands.edge_normals, mu)
+        ids = cands.contact_ids
+        edge = ids // cands.points_per_edge
         return cls(
             cands.table[:, 0][ids],
             cands.table[:, 1][ids],
@@ -395,6 +415,27 @@ def wrench_closure(c: Contacts) -> Mask:
         np.minimum(s_min, s, out=s_min)
     separating = valid & ((s_max <= DEAD_BAND) | (s_min >= -DEAD_BAND))
     result: Mask = valid.any(axis=0) & ~separating.any(axis=0)
+    return result
+
+
+CONFINED_MARGIN_RAD = 1e-6
+"""Forces count as confined to a half-plane when their widest angular gap exceeds π by this."""
+
+
+def forces_confined(normals: F64, mu: float) -> Mask:
+    """Per edge triple (T, 3, 2 normals): all six cone edges lie in one open half-plane.
+
+    Then no combination of contact forces can push the object along the half-plane's normal, so
+    none of the triple's candidates is force-closed, wherever the contacts sit on the edges: the
+    wrench test for them is skipped. The widest gap between consecutive cone-edge angles must
+    exceed π by :data:`CONFINED_MARGIN_RAD`, which makes the separating direction (f, 0) beat the
+    wrench test's dead band by orders of magnitude, so the skip cannot change its verdict.
+    """
+    e1, e2 = cone_edges(normals, mu)
+    f = np.concatenate([e1, e2], axis=1)  # (T, 6, 2)
+    ang = np.sort(np.arctan2(f[..., 1], f[..., 0]), axis=1)
+    gaps = np.diff(np.concatenate([ang, ang[:, :1] + 2 * np.pi], axis=1), axis=1)
+    result: Mask = gaps.max(axis=1) > np.pi + CONFINED_MARGIN_RAD
     return result
 
 

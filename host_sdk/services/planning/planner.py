@@ -52,6 +52,9 @@ FINGER_NAMES = ("left", "right", "middle")
 ASSIGNMENTS: tuple[tuple[int, ...], ...] = tuple(itertools.permutations(range(3)))
 """Finger assignments tried in this order: entry p puts candidate contact p[f] under finger f."""
 
+INTERIOR_SURE_MM = 1e-4
+"""Exact mode: an R holding a disc of this radius (mm) is force-closed without the wrench test."""
+
 _JOINT_BLOCK = 256
 
 
@@ -170,30 +173,40 @@ def evaluate_candidates(
     r_n = np.zeros(m)
     a_n = np.zeros(m)
     a_c = np.zeros(m)
-    everyone = geometry.Contacts.from_candidates(cands, v, mu)
+    everyone = geometry.Contacts.from_candidates(cands, mu)
+    # Exact mode: triples whose forces all lie in one half-plane are never force-closed.
+    confined = geometry.forces_confined(cands.edge_normals[cands.triples], mu)
+    hopeless = np.repeat(confined, points_per_edge**3)
     for lo in range(0, m, CHUNK):
         c = everyone.take(np.arange(lo, min(lo + CHUNK, m)))
+        k = len(c.x[0])
         area = geometry.signed_area(c)
-        a_c[lo : lo + len(area)] = np.abs(area)
+        a_c[lo : lo + k] = np.abs(area)
         lines, keep = geometry.clipped_cones(c, area)
-        if mode == "exact":
-            closed = geometry.wrench_closure(c)
-            fc[lo : lo + len(area)] = closed
-            keep &= closed
         # Only candidates whose R can be non-empty go on to the vertex enumeration.
         sel = np.flatnonzero(keep)
-        if len(sel) == 0:
-            continue
         cs, ls = c.take(sel), lines.take(sel)
         region, gx, gy = geometry.area_centroid(ls, geometry.region_vertices(cs, ls))
         inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
-        idx = lo + sel[inside]
-        a_n[idx] = region[inside]
-        if mode == "exact":
-            r_n[idx] = geometry.chebyshev_radius(ls.take(inside))[0]
-        else:
-            fc[idx] = True
-            r_n[idx] = geometry.clearance(ls.take(inside), gx[inside], gy[inside])
+        idx, ls = sel[inside], ls.take(inside)
+        if mode == "reproduction":
+            fc[lo + idx] = True
+            a_n[lo + idx] = region[inside]
+            r_n[lo + idx] = geometry.clearance(ls, gx[inside], gy[inside])
+            continue
+        radius = geometry.chebyshev_radius(ls)[0]
+        # An R with an interior point makes the grasp force-closed (the chapter's test is
+        # sufficient, planner-notes.md): forces through a point of R, inside every cone, balance
+        # any wrench. Where R holds a disc of radius > INTERIOR_SURE_MM that margin dwarfs the
+        # wrench test's dead band, so the test is skipped there; everywhere else it is run.
+        closed = np.zeros(k, dtype=bool)
+        closed[idx[radius > INTERIOR_SURE_MM]] = True
+        test = np.flatnonzero(~closed & ~hopeless[lo : lo + k])
+        closed[test] = geometry.wrench_closure(c.take(test))
+        fc[lo : lo + k] = closed
+        scored = closed[idx]
+        a_n[lo + idx[scored]] = region[inside][scored]
+        r_n[lo + idx[scored]] = radius[scored]
     return CandidateEvaluation(cands, fc, r_n, a_n, a_c)
 
 
