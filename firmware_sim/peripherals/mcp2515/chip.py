@@ -1,0 +1,973 @@
+"""A register-level model of the Microchip MCP2515 stand-alone CAN controller.
+
+What firmware sees is what the model offers: 128 registers behind the SPI instruction set
+(:meth:`Mcp2515.transfer`, one chip-select frame per call) and an active-low INT pin
+(:attr:`Mcp2515.int_asserted`). Its CAN side implements
+:class:`firmware_sim.bus.port.CanController`, so it can be attached to the modelled
+:class:`~firmware_sim.bus.medium.CanMedium` or straight to a python-can bus
+(:class:`~firmware_sim.bus.pycan.PythonCanLink`); with nothing attached it still runs Loopback mode
+on its own.
+
+Facts come from the data sheet DS20001801J as collected in mcp2515-and-can.md; where that reference
+marks a behaviour unverified, the choice is a field of :class:`Mcp2515Assumptions`.
+
+Structure, after Renode's peripheral models: the register map is data (:mod:`.registers`); the SPI
+instruction decoder is one explicit dispatch on the opcode with the chip-select rising edge at the
+end of :meth:`transfer` (where READ RX BUFFER clears its RXnIF); every change of CANINTE/CANINTF
+goes through :meth:`_update_int`, the one place that recomputes INT and CANSTAT.ICOD; and each
+access to something the model does not implement logs a warning (once per kind and chip).
+
+Fidelity notes (honest ones, as Renode leaves them):
+
+* SPI transfers take no simulated time; the model does not check SCK rate or SPI mode.
+* The oscillator start-up timer after reset is not modelled (the chip answers at once); after a wake
+  from Sleep it is (128 OSC1 cycles before Listen-Only is entered).
+* CLKOUT/SOF, the SAM triple sampling and WAKFIL are stored, not modelled.
+* A frame's bits are not simulated: the medium decides each attempt's outcome at its end.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+from firmware_sim.bus.confinement import FaultConfinement
+from firmware_sim.bus.frame import CanFrame
+from firmware_sim.bus.port import CanLink, NodeMode, TxOutcome
+from firmware_sim.bus.timing import IFS_BITS, frame_bits
+from firmware_sim.peripherals.mcp2515.assumptions import Mcp2515Assumptions
+from firmware_sim.peripherals.mcp2515.bit_timing import Mcp2515BitTiming
+from firmware_sim.peripherals.mcp2515.registers import (
+    D0,
+    DLC,
+    DLC_RTR,
+    EID0,
+    EID8,
+    FILTER_BASES,
+    MASK_BASES,
+    REGISTERS,
+    RX_BASES,
+    SIDH,
+    SIDL,
+    SIDL_EXIDE,
+    SIDL_SRR,
+    TX_BASES,
+    CanCtrl,
+    Eflg,
+    Int,
+    Mode,
+    Reg,
+    RxCtrl,
+    TxCtrl,
+    name_of,
+)
+from firmware_sim.runtime import Clock, Task
+
+log = logging.getLogger(__name__)
+
+FRAME_LOG_LEVEL = 9
+"""Per-frame and per-instruction trace level, below DEBUG (python-can's convention), so a 1 kHz
+loop cannot flood a DEBUG log."""
+
+HIGH_Z = 0xFF
+"""What the model returns for bytes clocked while SO is high-impedance (instruction, address)."""
+
+OSC_STARTUP_CYCLES = 128
+"""Oscillator start-up timer: OSC1 cycles before the chip runs after a wake-up (DS §8.1)."""
+
+# Per-address write kinds, derived from the register map.
+_PLAIN, _READONLY, _HOOKED = 0, 1, 2
+_KIND = bytes(
+    _READONLY if spec.write_mask == 0 else (_HOOKED if spec.hooked else _PLAIN)
+    for spec in REGISTERS
+)
+_WMASK = bytes(spec.write_mask for spec in REGISTERS)
+_CONFIG_ONLY = bytes(1 if spec.config_only else 0 for spec in REGISTERS)
+_BIT_MODIFIABLE = bytes(1 if spec.bit_modify else 0 for spec in REGISTERS)
+
+_TX_FLAGS = (Int.TX0, Int.TX1, Int.TX2)
+_RX_FLAGS = (Int.RX0, Int.RX1)
+
+
+def _icod_table() -> bytes:
+    # Lowest code = highest priority: ERR(1) WAK(2) TX0(3) TX1(4) TX2(5) RX0(6) RX1(7); MERR none.
+    order = (
+        (Int.ERR, 1),
+        (Int.WAK, 2),
+        (Int.TX0, 3),
+        (Int.TX1, 4),
+        (Int.TX2, 5),
+        (Int.RX0, 6),
+        (Int.RX1, 7),
+    )
+    out = bytearray(256)
+    for v in range(256):
+        for flag, code in order:
+            if v & flag:
+                out[v] = code
+                break
+    return bytes(out)
+
+
+_ICOD = _icod_table()
+
+IntListener = Callable[[bool], None]
+
+
+class Mcp2515:
+    """The MCP2515 CAN controller behind its SPI interface.
+
+    :param clock: the simulation clock (frame timing in Loopback mode, wake-up delay).
+    :param oscillator_hz: crystal frequency (1–25 MHz; 8 and 16 MHz are the common boards).
+    :param name: instance name used in log messages and as the default bus node name.
+    :param assumptions: choices for behaviour the data sheet leaves open.
+    """
+
+    def __init__(
+        self,
+        clock: Clock,
+        oscillator_hz: int = 16_000_000,
+        *,
+        name: str = "mcp2515",
+        assumptions: Mcp2515Assumptions | None = None,
+    ) -> None:
+        if not 1_000_000 <= oscillator_hz <= 25_000_000:
+            raise ValueError(
+                "MCP2515 oscillator must be 1..25 MHz (Linux mcp251x limits), "
+                f"got {oscillator_hz} Hz"
+            )
+        self.clock = clock
+        self.oscillator_hz = oscillator_hz
+        self.name = name
+        self.assumptions = assumptions or Mcp2515Assumptions()
+        self._r = bytearray(128)
+        self._confinement = FaultConfinement(self._on_error_counters)
+        self._link: CanLink | None = None
+        self._int_listeners: list[IntListener] = []
+        self._int = False
+        self._int_notified = False
+        self._warned: set[str] = set()
+        self._txrts_pins = [True, True, True]
+        self._in_spi = False
+        self.spi_transfers = 0
+        """Number of chip-select frames seen (for tests and figures)."""
+        self._init_state()
+        self.reset()
+
+    def _init_state(self) -> None:
+        self._mode = Mode.CONFIGURATION
+        self._in_flight: int | None = None
+        self._abort_in_flight = False
+        self._pending_mode: Mode | None = None
+        self._tx_cache: list[CanFrame | None] = [None, None, None]
+        self._filters: list[tuple[int, bool]] | None = None
+        self._masks: list[int] | None = None
+        self._bit_time_ns: int | None = None
+        self._loopback_task: Task | None = None
+        self._wake_task: Task | None = None
+        self._mab = bytearray(8)
+
+    # ==== pins and public state ===============================================================
+
+    @property
+    def int_asserted(self) -> bool:
+        """True while the active-low INT pin is driven low: (CANINTE & CANINTF) != 0 (DS §7)."""
+        return self._int
+
+    def on_int(self, listener: IntListener) -> Callable[[], None]:
+        """Call ``listener(asserted)`` on every change of the INT pin; returns an unsubscribe.
+
+        Never called in the middle of an SPI transfer: a change caused by an instruction is
+        reported after chip select rises, so a listener may issue SPI transfers itself (an ISR).
+        """
+        self._int_listeners.append(listener)
+        return lambda: self._int_listeners.remove(listener)
+
+    @property
+    def mode(self) -> Mode:
+        """The current operating mode (CANSTAT.OPMOD)."""
+        return self._mode
+
+    @property
+    def confinement(self) -> FaultConfinement:
+        """TEC, REC and error state (what TEC, REC and EFLG show)."""
+        return self._confinement
+
+    @property
+    def bit_timing(self) -> Mcp2515BitTiming:
+        """The bit timing CNF1–CNF3 give with this chip's oscillator."""
+        r = self._r
+        return Mcp2515BitTiming.from_registers(
+            r[Reg.CNF1], r[Reg.CNF2], r[Reg.CNF3], self.oscillator_hz
+        )
+
+    def peek(self, address: int) -> int:
+        """Read a register without SPI and without side effects — for tests and tools only.
+
+        Firmware must use :meth:`transfer`; the driver never calls this.
+        """
+        return self._r[address & 0x7F]
+
+    def set_txrts_pin(self, n: int, high: bool) -> None:
+        """Drive the TXnRTS input (n = 0..2). In RTS mode (TXRTSCTRL.BnRTSM) a falling edge
+        requests transmission of TXBn; in digital-input mode TXRTSCTRL.BnRTS reads the level."""
+        old = self._txrts_pins[n]
+        self._txrts_pins[n] = high
+        self._refresh_txrts()
+        if old and not high and self._r[Reg.TXRTSCTRL] & (1 << n):
+            self._request_tx_mask(1 << n)
+        self._flush_int()
+
+    def rxbf_pin(self, n: int) -> bool | None:
+        """Level of the RXnBF output (n = 0, 1): None while high-impedance (BnBFE = 0)."""
+        bfp = self._r[Reg.BFPCTRL]
+        if not bfp & (0x04 << n):
+            return None
+        if bfp & (0x01 << n):  # buffer-full interrupt: low while RXBn holds a message
+            return not self._r[Reg.CANINTF] & (Int.RX0 << n)
+        return bool(bfp & (0x10 << n))
+
+    @property
+    def clkout_hz(self) -> float | None:
+        """CLKOUT frequency, or None when disabled or used as the SOF output (not modelled)."""
+        ctrl = self._r[Reg.CANCTRL]
+        if not ctrl & CanCtrl.CLKEN or self._r[Reg.CNF3] & 0x80:
+            return None
+        return self.oscillator_hz / (1 << (ctrl & 0x03))
+
+    # ==== reset ===============================================================================
+
+    def reset(self) -> None:
+        """RESET (instruction, pin or power-up; DS §12.2): registers to their reset values,
+        Configuration mode, TEC = REC = 0."""
+        for task in (self._loopback_task, self._wake_task):
+            if task is not None:
+                task.cancel()
+        self._init_state()
+        r = self._r
+        fill = self.assumptions.buffer_reset_fill
+        for spec in REGISTERS:
+            r[spec.address] = spec.reset
+        for base in (*TX_BASES, *RX_BASES):
+            for off in range(SIDH, D0 + 8):
+                r[base + off] = fill & _WMASK[base + off] if base in TX_BASES else fill
+        for base in FILTER_BASES:
+            for off in range(4):
+                r[base + off] = fill & _WMASK[base + off]
+        self._set_canctrl(self.assumptions.canctrl_reset)
+        self._refresh_txrts()
+        self._confinement.reset()
+        self._on_error_counters()
+        self._update_int()
+        if self._link is not None:
+            self._link.request()
+
+    # ==== SPI =================================================================================
+
+    def transfer(self, data: bytes) -> bytes:
+        """One SPI transaction: chip select falls, ``data`` is clocked in, chip select rises.
+
+        Returns the bytes clocked out on SO, one per byte in (full duplex); those clocked while
+        the instruction and address go in are don't-care (:data:`HIGH_Z`).
+        """
+        n = len(data)
+        if n == 0:
+            return b""
+        self.spi_transfers += 1
+        op = data[0]
+        self._in_spi = True
+        try:
+            if op == 0x03:  # READ
+                if n < 2:
+                    return bytes([HIGH_Z])
+                return bytes([HIGH_Z, HIGH_Z]) + self._read_block(data[1], n - 2)
+            if op == 0x02:  # WRITE
+                if n >= 3:
+                    self._write_block(self._checked_address(data[1]), data, 2)
+                return bytes([HIGH_Z]) * n
+            if (op & 0xF9) == 0x90:  # READ RX BUFFER 1001 0nm0
+                buf = (op >> 2) & 1
+                start = RX_BASES[buf] + (D0 if op & 0x02 else SIDH)
+                out = bytes([HIGH_Z]) + self._read_block(start, n - 1)
+                # chip select rises: the addressed buffer's RXnIF clears (DS Table 12-1)
+                self._r[Reg.CANINTF] &= ~_RX_FLAGS[buf] & 0xFF
+                self._update_int()
+                return out
+            if (op & 0xF8) == 0x40:  # LOAD TX BUFFER 0100 0abc
+                sel = op & 0x07
+                if sel > 5:
+                    self._warn_once(
+                        f"load{sel}", "LOAD TX BUFFER opcode 0x%02X is undefined; ignored", op
+                    )
+                    return bytes([HIGH_Z]) * n
+                buf = sel >> 1
+                base = TX_BASES[buf]
+                if self._r[base] & TxCtrl.TXREQ:
+                    self._warn_once(
+                        f"pending{buf}",
+                        "TXB%d loaded while TXREQ is set (the data sheet says to load only idle "
+                        "buffers); the frame already on its way is not changed",
+                        buf,
+                    )
+                self._write_block(base + (D0 if sel & 1 else SIDH), data, 1)
+                return bytes([HIGH_Z]) * n
+            if (op & 0xF8) == 0x80:  # RTS 1000 0nnn
+                if op & 0x07:
+                    self._request_tx_mask(op & 0x07)
+                else:
+                    self._warn_once("rts0", "RTS with no buffer selected (0x80); ignored")
+                return bytes([HIGH_Z]) * n
+            if op == 0xA0:  # READ STATUS
+                return bytes([HIGH_Z]) + bytes([self._read_status()]) * (n - 1)
+            if op == 0xB0:  # RX STATUS
+                return bytes([HIGH_Z]) + bytes([self._rx_status()]) * (n - 1)
+            if op == 0x05:  # BIT MODIFY
+                if n >= 4:
+                    self._bit_modify(self._checked_address(data[1]), data[2], data[3])
+                    if n > 4:
+                        self._warn_once(
+                            "bm-extra", "BIT MODIFY with %d extra bytes; ignored", n - 4
+                        )
+                return bytes([HIGH_Z]) * n
+            if op == 0xC0:  # RESET
+                self._in_spi = False
+                self.reset()
+                return bytes([HIGH_Z]) * n
+            self._warn_once(f"op{op:02X}", "unknown SPI instruction 0x%02X; ignored", op)
+            return bytes([HIGH_Z]) * n
+        finally:
+            self._in_spi = False
+            if log.isEnabledFor(FRAME_LOG_LEVEL):
+                log.log(FRAME_LOG_LEVEL, "%s SPI %s", self.name, data.hex())
+            self._flush_int()
+
+    def _checked_address(self, addr: int) -> int:
+        if addr > 0x7F:
+            self._warn_once(
+                f"addr{addr:02X}",
+                "register address 0x%02X is beyond the map; taken modulo 0x80",
+                addr,
+            )
+        return addr & 0x7F
+
+    def _read_block(self, addr: int, count: int) -> bytes:
+        addr = self._checked_address(addr)
+        end = addr + count
+        r = self._r
+        if end <= 0x80:
+            return bytes(r[addr:end])
+        self._warn_once("wrap", "sequential access ran past 0x7F; the pointer wraps to 0x00")
+        out = bytearray()
+        while count:
+            take = min(count, 0x80 - addr)
+            out += r[addr : addr + take]
+            count -= take
+            addr = 0
+        return bytes(out)
+
+    def _write_block(self, addr: int, data: bytes, start: int) -> None:
+        r = self._r
+        kind = _KIND
+        wmask = _WMASK
+        for i in range(start, len(data)):
+            k = kind[addr]
+            if k == _PLAIN:
+                r[addr] = data[i] & wmask[addr]
+                if 0x30 <= addr < 0x60:
+                    self._tx_cache[(addr >> 4) - 3] = None
+            else:
+                self._write_register(addr, data[i])
+            addr = (addr + 1) & 0x7F
+
+    def _bit_modify(self, addr: int, mask: int, value: int) -> None:
+        if not _BIT_MODIFIABLE[addr]:
+            mask = 0xFF  # DS §12.10: the mask is forced to 0xFF on other registers
+        new = (self._r[addr] & ~mask | value & mask) & 0xFF
+        if _KIND[addr] == _PLAIN:
+            self._r[addr] = new & _WMASK[addr]
+            if 0x30 <= addr < 0x60:
+                self._tx_cache[(addr >> 4) - 3] = None
+        else:
+            self._write_register(addr, new)
+
+    def _write_register(self, addr: int, value: int) -> None:
+        """A write with side effects or restrictions (the register map says which)."""
+        kind = _KIND[addr]
+        if kind == _READONLY:
+            self._warn_once(f"ro{addr:02X}", "write to read-only %s ignored", name_of(addr))
+            return
+        if _CONFIG_ONLY[addr] and self._mode is not Mode.CONFIGURATION:
+            self._warn_once(
+                f"cfg{addr:02X}",
+                "write to %s ignored: it is writable only in Configuration mode (DS §10.1); "
+                "the chip is in %s mode",
+                name_of(addr),
+                self._mode.name,
+            )
+            return
+        r = self._r
+        wm = _WMASK[addr]
+        new = (r[addr] & ~wm | value & wm) & 0xFF
+        low = addr & 0x0F
+        if low == 0x0F:
+            self._write_canctrl(new)
+        elif addr < 0x28:  # filters and masks
+            r[addr] = new
+            self._filters = None
+            self._masks = None
+        elif addr in (Reg.CNF1, Reg.CNF2, Reg.CNF3):
+            r[addr] = new
+            self._bit_time_ns = None
+        elif addr == Reg.CANINTE:
+            r[addr] = new
+            self._update_int()
+        elif addr == Reg.CANINTF:
+            rising = new & ~r[addr]
+            r[addr] = new
+            if rising & Int.WAK and self._mode is Mode.SLEEP:
+                self._schedule_wake()  # the MCU may wake the chip by setting WAKIF (Linux hw_wake)
+            self._update_int()
+        elif addr == Reg.EFLG:
+            r[addr] = new
+        elif addr in (Reg.TXB0CTRL, Reg.TXB1CTRL, Reg.TXB2CTRL):
+            self._write_txbctrl((addr >> 4) - 3, new)
+        elif addr == Reg.RXB0CTRL:
+            r[addr] = new & ~RxCtrl.BUKT1 | (RxCtrl.BUKT1 if new & RxCtrl.BUKT else 0)
+            self._check_rxm(new)
+        elif addr == Reg.RXB1CTRL:
+            r[addr] = new
+            self._check_rxm(new)
+        elif addr == Reg.BFPCTRL:
+            r[addr] = new
+        elif addr == Reg.TXRTSCTRL:
+            r[addr] = new
+            self._refresh_txrts()
+        else:  # pragma: no cover - every hooked register is handled above
+            raise AssertionError(f"no write handler for {name_of(addr)}")
+
+    def _check_rxm(self, ctrl: int) -> None:
+        rxm = (ctrl >> 5) & 3
+        if rxm in (1, 2):
+            self._warn_once(
+                f"rxm{rxm}",
+                "RXM = %d%d is marked reserved in DS rev J; modelled with the older revisions' "
+                "meaning (%s identifiers only)",
+                rxm >> 1,
+                rxm & 1,
+                "standard" if rxm == 1 else "extended",
+            )
+
+    def _read_status(self) -> int:
+        r = self._r
+        intf = r[Reg.CANINTF]
+        return (
+            (intf & Int.RX0)
+            | (intf & Int.RX1)
+            | (0x04 if r[Reg.TXB0CTRL] & TxCtrl.TXREQ else 0)
+            | (0x08 if intf & Int.TX0 else 0)
+            | (0x10 if r[Reg.TXB1CTRL] & TxCtrl.TXREQ else 0)
+            | (0x20 if intf & Int.TX1 else 0)
+            | (0x40 if r[Reg.TXB2CTRL] & TxCtrl.TXREQ else 0)
+            | (0x80 if intf & Int.TX2 else 0)
+        )
+
+    def _rx_status(self) -> int:
+        r = self._r
+        intf = r[Reg.CANINTF]
+        full0, full1 = intf & Int.RX0, intf & Int.RX1
+        out = (0x40 if full0 else 0) | (0x80 if full1 else 0)
+        if not (full0 or full1):
+            return out
+        base = RX_BASES[0] if full0 else RX_BASES[1]
+        ext = r[base + SIDL] & SIDL_EXIDE
+        rtr = r[base] & RxCtrl.RXRTR
+        out |= (0x10 if ext else 0) | (0x08 if rtr else 0)
+        if full0:
+            out |= r[Reg.RXB0CTRL] & RxCtrl.FILHIT0
+        else:
+            hit = r[Reg.RXB1CTRL] & 0x07
+            out |= hit + 6 if hit < 2 else hit  # 110 / 111: RXF0 / RXF1 rolled over into RXB1
+        return out
+
+    # ==== control registers ===================================================================
+
+    def _set_canctrl(self, value: int) -> None:
+        r = self._r
+        for high in range(0, 0x80, 0x10):
+            r[high | 0x0F] = value
+
+    def _set_opmod(self, mode: Mode) -> None:
+        r = self._r
+        canstat = (mode << 5) | (r[Reg.CANSTAT] & 0x0E)
+        for high in range(0, 0x80, 0x10):
+            r[high | 0x0E] = canstat
+
+    def _write_canctrl(self, new: int) -> None:
+        old = self._r[Reg.CANCTRL]
+        self._set_canctrl(new)
+        if new & CanCtrl.ABAT and not old & CanCtrl.ABAT:
+            self._abort_all()
+        reqop = new >> 5
+        if reqop != old >> 5 or reqop != self._mode:
+            if reqop > Mode.CONFIGURATION:
+                self._warn_once(
+                    f"reqop{reqop}", "REQOP = %s is not a valid mode; ignored", format(reqop, "03b")
+                )
+                return
+            if self._mode is Mode.SLEEP and reqop != Mode.SLEEP:
+                self._warn_once(
+                    "sleep-reqop",
+                    "REQOP written while asleep: the chip leaves Sleep only on bus activity or "
+                    "when the MCU sets CANINTF.WAKIF (DS §10.2); request kept for later",
+                )
+                return
+            self._request_mode(Mode(reqop))
+
+    def _request_mode(self, mode: Mode) -> None:
+        if self._in_flight is not None:
+            self._pending_mode = mode  # DS §10: the change waits for the frame on the wire
+            return
+        self._enter_mode(mode)
+
+    def _enter_mode(self, mode: Mode) -> None:
+        previous = self._mode
+        self._pending_mode = None
+        if mode is previous:
+            return
+        self._mode = mode
+        self._set_opmod(mode)
+        if mode is Mode.CONFIGURATION:
+            self._confinement.reset()  # DS §10.1: entering Configuration mode clears TEC and REC
+        if previous is Mode.CONFIGURATION:
+            problems = self.bit_timing.violations()
+            if problems:
+                self._warn_once(
+                    "cnf", "CNF1-3 leave the data sheet's bit-timing rules: %s", "; ".join(problems)
+                )
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug("%s: %s -> %s mode", self.name, previous.name, mode.name)
+        if mode is Mode.LOOPBACK:
+            self._loopback_next()
+        if self._link is not None:
+            self._link.request()
+
+    def _write_txbctrl(self, n: int, new: int) -> None:
+        addr = TX_BASES[n]
+        old = self._r[addr]
+        if new & TxCtrl.TXREQ and not old & TxCtrl.TXREQ:
+            # setting TXREQ clears ABTF, MLOA and TXERR (reference §5.1)
+            self._r[addr] = new & ~(TxCtrl.ABTF | TxCtrl.MLOA | TxCtrl.TXERR)
+            self._tx_requested(n)
+            return
+        self._r[addr] = new  # bits 6:4 are read-only: ``new`` carries them over
+        if old & TxCtrl.TXREQ and not new & TxCtrl.TXREQ and self._in_flight == n:
+            self._abort_in_flight = True  # the frame on the wire finishes; a failure is not retried
+
+    def _request_tx_mask(self, mask: int) -> None:
+        r = self._r
+        for n in range(3):
+            if mask & (1 << n):
+                addr = TX_BASES[n]
+                if not r[addr] & TxCtrl.TXREQ:
+                    r[addr] = (r[addr] & ~(TxCtrl.ABTF | TxCtrl.MLOA | TxCtrl.TXERR)) | TxCtrl.TXREQ
+                    self._tx_requested(n)
+
+    def _tx_requested(self, n: int) -> None:
+        r = self._r
+        addr = TX_BASES[n]
+        r[addr] |= TxCtrl.TXREQ
+        if self.assumptions.abat_is_level_sensitive and r[Reg.CANCTRL] & CanCtrl.ABAT:
+            r[addr] = r[addr] & ~TxCtrl.TXREQ | TxCtrl.ABTF
+            return
+        if self._mode is Mode.NORMAL:
+            if self._link is not None:
+                self._link.request()
+            else:
+                self._warn_once(
+                    "nobus",
+                    "transmission requested in Normal mode but the chip is attached to no bus; "
+                    "it stays pending",
+                )
+        elif self._mode is Mode.LOOPBACK:
+            self._loopback_next()
+
+    def _abort_all(self) -> None:
+        r = self._r
+        for n, addr in enumerate(TX_BASES):
+            if r[addr] & TxCtrl.TXREQ:
+                if n == self._in_flight:
+                    self._abort_in_flight = True
+                else:
+                    r[addr] = r[addr] & ~TxCtrl.TXREQ | TxCtrl.ABTF
+
+    def _refresh_txrts(self) -> None:
+        r = self._r
+        modes = r[Reg.TXRTSCTRL] & 0x07
+        levels = 0
+        for n in range(3):
+            if self._txrts_pins[n] and not modes & (1 << n):
+                levels |= 0x08 << n
+        r[Reg.TXRTSCTRL] = modes | levels
+
+    # ==== interrupts ==========================================================================
+
+    def _update_int(self) -> None:
+        """The one place that derives INT and CANSTAT.ICOD from CANINTE and CANINTF."""
+        r = self._r
+        active = r[Reg.CANINTE] & r[Reg.CANINTF]
+        icod = _ICOD[active]
+        if (r[Reg.CANSTAT] >> 1) & 0x07 != icod:
+            canstat = (r[Reg.CANSTAT] & 0xE0) | icod << 1
+            for high in range(0, 0x80, 0x10):
+                r[high | 0x0E] = canstat
+        self._int = active != 0
+
+    def _flush_int(self) -> None:
+        if self._in_spi or self._int == self._int_notified:
+            return
+        self._int_notified = self._int
+        for listener in tuple(self._int_listeners):
+            listener(self._int)
+
+    # ==== error state =========================================================================
+
+    def _on_error_counters(self) -> None:
+        c = self._confinement
+        r = self._r
+        tec, rec = c.tec, c.rec
+        r[Reg.TEC] = min(tec, 255)
+        r[Reg.REC] = min(rec, 255)
+        bits = 0
+        if tec >= 96:
+            bits |= Eflg.TXWAR
+        if rec >= 96:
+            bits |= Eflg.RXWAR
+        if bits:
+            bits |= Eflg.EWARN
+        if tec >= 128:
+            bits |= Eflg.TXEP
+        if rec >= 128:
+            bits |= Eflg.RXEP
+        if c.bus_off:
+            bits |= Eflg.TXBO
+        old = r[Reg.EFLG] & 0x3F
+        if bits != old:
+            r[Reg.EFLG] = (r[Reg.EFLG] & 0xC0) | bits
+            if bits & ~old or self.assumptions.errif_on_leaving_state:
+                r[Reg.CANINTF] |= Int.ERR
+            self._update_int()
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("%s: TEC=%d REC=%d %s", self.name, tec, rec, c.state.value)
+
+    # ==== transmit ============================================================================
+
+    def _pick_tx(self) -> int | None:
+        """DS §3.2: highest TXP first; on a tie the higher buffer number."""
+        r = self._r
+        best, best_key = None, -1
+        for n in range(3):
+            ctrl = r[TX_BASES[n]]
+            if ctrl & TxCtrl.TXREQ:
+                key = (ctrl & 0x03) << 2 | n
+                if key > best_key:
+                    best, best_key = n, key
+        return best
+
+    def _tx_frame(self, n: int) -> CanFrame:
+        frame = self._tx_cache[n]
+        if frame is not None:
+            return frame
+        r = self._r
+        base = TX_BASES[n]
+        sidh, sidl, dlc_reg = r[base + SIDH], r[base + SIDL], r[base + DLC]
+        sid = sidh << 3 | sidl >> 5
+        dlc = dlc_reg & 0x0F
+        remote = bool(dlc_reg & DLC_RTR)
+        data = b"" if remote else bytes(r[base + D0 : base + D0 + min(dlc, 8)])
+        if sidl & SIDL_EXIDE:
+            ident = sid << 18 | (sidl & 0x03) << 16 | r[base + EID8] << 8 | r[base + EID0]
+            frame = CanFrame(ident, data, True, remote, dlc if remote or dlc > 8 else None)
+        else:
+            frame = CanFrame(sid, data, False, remote, dlc if remote or dlc > 8 else None)
+        self._tx_cache[n] = frame
+        return frame
+
+    def _finish_tx(self, outcome: TxOutcome) -> None:
+        n = self._in_flight
+        if n is None:
+            return  # reset while the frame was on the wire
+        self._in_flight = None
+        r = self._r
+        addr = TX_BASES[n]
+        aborting = self._abort_in_flight
+        self._abort_in_flight = False
+        if outcome is TxOutcome.SUCCESS:
+            r[addr] &= ~TxCtrl.TXREQ & 0xFF
+            r[Reg.CANINTF] |= _TX_FLAGS[n]
+        else:
+            if outcome is TxOutcome.LOST_ARBITRATION:
+                r[addr] |= TxCtrl.MLOA
+            else:
+                r[addr] |= TxCtrl.TXERR
+                r[Reg.CANINTF] |= Int.MERR
+            one_shot = bool(r[Reg.CANCTRL] & CanCtrl.OSM)
+            if aborting or one_shot:
+                abat = bool(r[Reg.CANCTRL] & CanCtrl.ABAT)
+                if r[addr] & TxCtrl.TXREQ or abat:
+                    set_abtf = abat or (one_shot and self.assumptions.one_shot_failure_sets_abtf)
+                    r[addr] = r[addr] & ~TxCtrl.TXREQ | (TxCtrl.ABTF if set_abtf else 0)
+        self._update_int()
+        if self._pending_mode is not None:
+            self._enter_mode(self._pending_mode)
+
+    # ==== loopback ============================================================================
+
+    def _loopback_next(self) -> None:
+        if self._mode is not Mode.LOOPBACK or self._in_flight is not None:
+            return
+        n = self._pick_tx()
+        if n is None:
+            return
+        frame = self._tx_frame(n)
+        self._in_flight = n
+        bit_ns = self.can_bit_time_ns()
+        bits = frame_bits(frame)
+        end = self.clock.now_ns + (bits - IFS_BITS) * bit_ns
+        self._loopback_task = self.clock.call_at_ns(
+            end, lambda: self._loopback_done(frame, IFS_BITS * bit_ns), name=f"{self.name}.loopback"
+        )
+
+    def _loopback_done(self, frame: CanFrame, ifs_ns: int) -> None:
+        self._loopback_task = None
+        self._finish_tx(TxOutcome.SUCCESS)
+        self._receive(frame)
+        self._flush_int()
+        if self._mode is Mode.LOOPBACK and self._pick_tx() is not None:
+            self._loopback_task = self.clock.call_at_ns(
+                self.clock.now_ns + ifs_ns, self._loopback_next, name=f"{self.name}.loopback"
+            )
+
+    # ==== receive =============================================================================
+
+    def _filter_table(self) -> tuple[list[tuple[int, bool]], list[int]]:
+        filters, masks = self._filters, self._masks
+        if filters is None or masks is None:
+            r = self._r
+
+            def id29(base: int) -> int:
+                sidl = r[base + 1]
+                return (
+                    (r[base] << 3 | sidl >> 5) << 18
+                    | (sidl & 0x03) << 16
+                    | r[base + 2] << 8
+                    | r[base + 3]
+                )
+
+            filters = [(id29(b), bool(r[b + 1] & SIDL_EXIDE)) for b in FILTER_BASES]
+            masks = [id29(b) for b in MASK_BASES]
+            self._filters, self._masks = filters, masks
+        return filters, masks
+
+    def _match(self, frame: CanFrame, rxm: int, first: int, last: int, mask: int) -> int | None:
+        """Index of the first filter in first..last that accepts ``frame`` (DS §4.5), or None."""
+        filters, _ = self._filter_table()
+        ident = frame.arbitration_id
+        if frame.is_extended:
+            if rxm == 1:
+                return None
+            for i in range(first, last + 1):
+                fid, exide = filters[i]
+                if (exide or rxm == 2) and not (ident ^ fid) & mask:
+                    return i
+            return None
+        if rxm == 2:
+            return None
+        cand = ident << 18
+        m = mask & 0x1FFC0000
+        if rxm == 0:
+            data = frame.data
+            if len(data) >= 2:
+                cand |= data[0] << 8 | data[1]
+                m |= mask & 0xFFFF
+            elif len(data) == 1:
+                cand |= data[0] << 8
+                m |= mask & (0xFF00 if self.assumptions.missing_data_bytes_match else 0xFFFF)
+            elif not self.assumptions.missing_data_bytes_match:
+                m |= mask & 0xFFFF
+        for i in range(first, last + 1):
+            fid, exide = filters[i]
+            if (not exide or rxm == 1) and not (cand ^ fid) & m:
+                return i
+        return None
+
+    def _receive(self, frame: CanFrame) -> None:
+        """End of a valid frame: MAB → acceptance filtering → RXB0/RXB1 (DS Figure 4-3)."""
+        r = self._r
+        data = frame.data
+        if data:
+            self._mab[: len(data)] = data
+        rx0ctrl = r[Reg.RXB0CTRL]
+        rxm0 = (rx0ctrl >> 5) & 3
+        _, masks = self._filter_table()
+        hit = (
+            self.assumptions.filhit_when_accept_all
+            if rxm0 == 3
+            else self._match(frame, rxm0, 0, 1, masks[0])
+        )
+        intf = r[Reg.CANINTF]
+        if hit is not None:
+            if not intf & Int.RX0:
+                self._load_rx(0, frame, hit)
+            elif rx0ctrl & RxCtrl.BUKT:
+                if not intf & Int.RX1:
+                    self._load_rx(1, frame, hit)  # rollover: RXB1's filters are not consulted
+                else:
+                    self._overflow(Eflg.RX1OVR)
+            else:
+                self._overflow(Eflg.RX0OVR)
+        else:
+            rxm1 = (r[Reg.RXB1CTRL] >> 5) & 3
+            hit = (
+                2 + self.assumptions.filhit_when_accept_all
+                if rxm1 == 3
+                else self._match(frame, rxm1, 2, 5, masks[1])
+            )
+            if hit is not None:
+                if not intf & Int.RX1:
+                    self._load_rx(1, frame, hit)
+                else:
+                    self._overflow(Eflg.RX1OVR)
+        self._update_int()
+        if log.isEnabledFor(FRAME_LOG_LEVEL):
+            log.log(FRAME_LOG_LEVEL, "%s RX %s filter %s", self.name, frame, hit)
+
+    def _load_rx(self, n: int, frame: CanFrame, hit: int) -> None:
+        r = self._r
+        base = RX_BASES[n]
+        ident = frame.arbitration_id
+        dlc = frame.wire_dlc
+        if frame.is_extended:
+            r[base + SIDH] = ident >> 21
+            r[base + SIDL] = ((ident >> 18) & 0x07) << 5 | SIDL_EXIDE | (ident >> 16) & 0x03
+            r[base + EID8] = (ident >> 8) & 0xFF
+            r[base + EID0] = ident & 0xFF
+            r[base + DLC] = dlc | (DLC_RTR if frame.is_remote else 0)
+        else:
+            r[base + SIDH] = ident >> 3
+            r[base + SIDL] = (ident & 0x07) << 5 | (SIDL_SRR if frame.is_remote else 0)
+            r[base + EID8] = 0
+            r[base + EID0] = 0
+            r[base + DLC] = dlc
+        r[base + D0 : base + D0 + 8] = self._mab
+        rtr = RxCtrl.RXRTR if frame.is_remote else 0
+        if n == 0:
+            r[base] = (r[base] & 0x66) | rtr | (hit & 1)  # keep RXM, BUKT, BUKT1
+        else:
+            r[base] = (r[base] & 0x60) | rtr | hit
+        r[Reg.CANINTF] |= _RX_FLAGS[n]
+
+    def _overflow(self, flag: int) -> None:
+        r = self._r
+        r[Reg.EFLG] |= flag
+        r[Reg.CANINTF] |= Int.ERR
+
+    # ==== sleep ===============================================================================
+
+    def _schedule_wake(self) -> None:
+        if self._wake_task is not None:
+            return
+        delay = OSC_STARTUP_CYCLES / self.oscillator_hz
+        self._wake_task = self.clock.call_later(delay, self._wake, name=f"{self.name}.wake")
+
+    def _wake(self) -> None:
+        self._wake_task = None
+        if self._mode is not Mode.SLEEP:
+            return
+        ctrl = self._r[Reg.CANCTRL]
+        self._set_canctrl((ctrl & 0x1F) | Mode.LISTEN_ONLY << 5)
+        self._enter_mode(Mode.LISTEN_ONLY)  # wakes into Listen-Only (reference §5.3)
+        self._flush_int()
+
+    # ==== CAN side (firmware_sim.bus.port.CanController) ======================================
+
+    def can_link(self, link: CanLink | None) -> None:
+        """Attached to a bus (None: detached)."""
+        if self._in_flight is not None and self._mode is not Mode.LOOPBACK:
+            self._in_flight = None
+            self._abort_in_flight = False
+        self._link = link
+
+    def can_mode(self) -> NodeMode:
+        """How the chip takes part in bus traffic in its current mode."""
+        mode = self._mode
+        if mode is Mode.NORMAL:
+            return NodeMode.ACTIVE
+        if mode is Mode.LISTEN_ONLY:
+            return NodeMode.LISTEN
+        if mode is Mode.SLEEP:
+            return NodeMode.SLEEP
+        return NodeMode.OFF
+
+    def can_bit_time_ns(self) -> int:
+        """Nominal bit time in ns from CNF1–CNF3 and the oscillator."""
+        bt = self._bit_time_ns
+        if bt is None:
+            bt = self._bit_time_ns = self.bit_timing.bit_time_ns
+        return bt
+
+    def can_next_frame(self) -> CanFrame | None:
+        """Start of frame: the highest-priority pending buffer's frame (snapshot), or None."""
+        if self._mode is not Mode.NORMAL or self._in_flight is not None:
+            return None
+        n = self._pick_tx()
+        if n is None:
+            return None
+        self._in_flight = n
+        frame = self._tx_frame(n)
+        if log.isEnabledFor(FRAME_LOG_LEVEL):
+            log.log(FRAME_LOG_LEVEL, "%s TX start TXB%d %s", self.name, n, frame)
+        return frame
+
+    def can_tx_outcome(self, outcome: TxOutcome) -> None:
+        """End of the attempt: TXREQ/TXnIF on success; MLOA or TXERR+MERRF, one-shot and abort
+        handling otherwise (DS §3)."""
+        self._finish_tx(outcome)
+        self._flush_int()
+
+    def can_frame_seen(self, frame: CanFrame) -> None:
+        """A valid frame from another node (Normal and Listen-Only modes)."""
+        if self._mode is Mode.NORMAL or self._mode is Mode.LISTEN_ONLY:
+            self._receive(frame)
+            self._flush_int()
+
+    def can_rx_error(self) -> None:
+        """An error seen while receiving: CANINTF.MERRF."""
+        if self._mode in (Mode.NORMAL, Mode.LISTEN_ONLY):
+            self._r[Reg.CANINTF] |= Int.MERR
+            self._update_int()
+            self._flush_int()
+
+    def can_bus_activity(self) -> None:
+        """Bus activity while asleep: WAKIF and, after the oscillator starts, Listen-Only."""
+        if self._mode is not Mode.SLEEP:
+            return
+        if self.assumptions.wake_requires_wakie and not self._r[Reg.CANINTE] & Int.WAK:
+            return
+        self._r[Reg.CANINTF] |= Int.WAK
+        self._update_int()
+        self._schedule_wake()
+        self._flush_int()
+
+    # ==== diagnostics =========================================================================
+
+    def _warn_once(self, key: str, msg: str, *args: object) -> None:
+        if key in self._warned:
+            return
+        self._warned.add(key)
+        log.warning("%s: %s", self.name, msg % args if args else msg)
+
+    def __repr__(self) -> str:
+        return (
+            f"<Mcp2515 {self.name!r} {self._mode.name} TEC={self._confinement.tec} "
+            f"REC={self._confinement.rec} INT={'low' if self._int else 'high'}>"
+        )
