@@ -182,6 +182,10 @@ class Contacts:
             e2[:, 1][edge],
         )
 
+    def columns(self, lo: int, hi: int) -> Contacts:
+        """Candidates lo…hi−1 as views (no copy): each row stays contiguous."""
+        return Contacts(*(getattr(self, f.name)[:, lo:hi] for f in fields(self)))
+
     def take(self, columns: NDArray[np.intp]) -> Contacts:
         """The same contacts for a subset of the candidates."""
         return Contacts(*(getattr(self, f.name)[:, columns] for f in fields(self)))

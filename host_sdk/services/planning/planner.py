@@ -178,7 +178,7 @@ def evaluate_candidates(
     confined = geometry.forces_confined(cands.edge_normals[cands.triples], mu)
     hopeless = np.repeat(confined, points_per_edge**3)
     for lo in range(0, m, CHUNK):
-        c = everyone.take(np.arange(lo, min(lo + CHUNK, m)))
+        c = everyone.columns(lo, min(lo + CHUNK, m))
         k = len(c.x[0])
         area = geometry.signed_area(c)
         a_c[lo : lo + k] = np.abs(area)
@@ -251,22 +251,27 @@ class PlanningResult:
         return float(self.evaluation.r_n[self.order[0]]) if len(self.order) else 0.0
 
     def _joint_block(self, block: int) -> tuple[F64, NDArray[np.intp], F64]:
-        """Joint values (k, 8), assignment index (k,; −1 if none) and tip errors of one block."""
+        """Joint values (k, 8), assignment index (k,; −1 if none) and tip errors of one block.
+
+        All six finger assignments of the block's k plans are solved in one vectorised call on a
+        (6·k) stack, and each plan takes the first feasible assignment in :data:`ASSIGNMENTS`.
+        """
         if block not in self._joint_blocks:
             idx = self.order[block * _JOINT_BLOCK : (block + 1) * _JOINT_BLOCK]
-            c = self.evaluation.candidates.contacts[idx]
-            nrm = self.evaluation.candidates.normals[idx]
+            cands = self.evaluation.candidates
+            ids = cands.contact_ids[:, idx].T  # (k, 3): only the block's contacts are gathered
+            perms = np.array(ASSIGNMENTS)[:, None, :]  # (6, 1, 3)
+            stacked = np.take_along_axis(ids[None], perms, axis=2).reshape(-1, 3)
+            edges = stacked // cands.points_per_edge
+            sol = solve_joints(cands.table[stacked], cands.edge_normals[edges], self.hand)
             k = len(idx)
-            values = np.full((k, 8), np.nan)
-            errors = np.full((k, 3), np.nan)
-            chosen = np.full(k, -1, dtype=np.intp)
-            for a, perm in enumerate(ASSIGNMENTS):
-                p = list(perm)
-                sol = solve_joints(c[:, p], nrm[:, p], self.hand)
-                take = sol.feasible & (chosen < 0)
-                values[take] = sol.values[take]
-                errors[take] = sol.tip_error_mm[take]
-                chosen[take] = a
+            feasible = sol.feasible.reshape(len(ASSIGNMENTS), k)
+            found = feasible.any(axis=0)
+            first = np.argmax(feasible, axis=0)
+            pick = first * k + np.arange(k)
+            values = np.where(found[:, None], sol.values[pick], np.nan)
+            errors = np.where(found[:, None], sol.tip_error_mm[pick], np.nan)
+            chosen = np.where(found, first, -1).astype(np.intp)
             self._joint_blocks[block] = (values, chosen, errors)
         return self._joint_blocks[block]
 
@@ -279,9 +284,10 @@ class PlanningResult:
         cand = int(self.order[rank])
         ev = self.evaluation
         perm: list[int] = list(ASSIGNMENTS[chosen[j]]) if chosen[j] >= 0 else [0, 1, 2]
-        contacts = ev.candidates.contacts[cand][perm]
-        normals = ev.candidates.normals[cand][perm]
-        edges = ev.candidates.edges[cand][perm]
+        ids = ev.candidates.contact_ids[perm, cand]
+        edges = ids // ev.candidates.points_per_edge
+        contacts = ev.candidates.table[ids]
+        normals = ev.candidates.edge_normals[edges]
         reachable = chosen[j] >= 0
         return GraspPlan(
             rank=rank,
@@ -337,6 +343,26 @@ class PlanningResult:
         return out
 
 
+def rank_order(r_n: F64, a_n: F64, a_c: F64) -> NDArray[np.intp]:
+    """Indices sorting plans by (r_n, A_n, A_c) descending, ties kept in index order (seed 5.1.2).
+
+    The same order as ``np.lexsort((-a_c, -a_n, -r_n))``, about 4× faster: one stable sort on
+    r_n, then a lexsort of only the runs of equal r_n (few: r_n is a continuous quantity).
+    """
+    order = np.argsort(-r_n, kind="stable")
+    r = r_n[order]
+    tied = np.zeros(len(r), dtype=bool)
+    same = r[1:] == r[:-1]
+    tied[1:] |= same
+    tied[:-1] |= same
+    if tied.any():
+        pos = np.flatnonzero(tied)
+        run = np.cumsum(np.concatenate([[True], ~same])[pos])  # run number, ascending
+        members = order[pos]
+        order[pos] = members[np.lexsort((-a_c[members], -a_n[members], run))]
+    return order
+
+
 def plan_grasps(
     polygon: Iterable[Sequence[float]] | F64,
     mu: float = 0.55,
@@ -355,8 +381,7 @@ def plan_grasps(
     """
     ev = evaluate_candidates(polygon, mu, points_per_edge, mode, max_candidates=max_candidates)
     fc_idx = np.flatnonzero(ev.force_closure)
-    # np.lexsort is stable and sorts by its last key first: r_n, then A_n, then A_c, descending.
-    order = fc_idx[np.lexsort((-ev.A_c[fc_idx], -ev.A_n[fc_idx], -ev.r_n[fc_idx]))]
+    order = fc_idx[rank_order(ev.r_n[fc_idx], ev.A_n[fc_idx], ev.A_c[fc_idx])]
     result = PlanningResult(
         mode=mode,
         mu=float(mu),
