@@ -266,7 +266,7 @@ class PlanningResult:
             sol = solve_joints(cands.table[stacked], cands.edge_normals[edges], self.hand)
             k = len(idx)
             feasible = sol.feasible.reshape(len(ASSIGNMENTS), k)
-            found = feasible.any(axis=0)
+            found = np.any(feasible, axis=0, keepdims=True)[0]
             first = np.argmax(feasible, axis=0)
             pick = first * k + np.arange(k)
             values = np.where(found[:, None], sol.values[pick], np.nan)
