@@ -98,7 +98,8 @@ def test_grasp_stop_release_set_vector_gesture(peer: FakeHandPeer, capsys) -> No
     vec = ["0", "0", "9999", "9999", "9999", "30", "9999", "9999", "9999", "9999"]
     assert _run(capsys, *u, "vector", *vec)[0] == 0
     assert _run(capsys, *u, "gesture", "open")[0] == 0
-    assert peer.received_of(m.SetPosture) and peer.received_of(m.GraspCurrent)
+    assert peer.received_of(m.SetPosture)
+    assert peer.received_of(m.GraspCurrent)
     assert peer.report_rate_hz == 30
     speeds = peer.received_of(m.SetSpeed)[-1].speeds
     assert len(speeds) == 8 and {s.speed_dps for s in speeds} == {120.0}
@@ -171,7 +172,7 @@ def test_record_then_plot(peer: FakeHandPeer, capsys, tmp_path: Path) -> None:
 
 
 def test_plot_the_public_dataset_format(capsys, tmp_path: Path) -> None:
-    code, out, _ = _run(capsys, "plot", str(FIXTURE), "--out", str(tmp_path))
+    code, _, _ = _run(capsys, "plot", str(FIXTURE), "--out", str(tmp_path))
     assert code == 0 and (tmp_path / "tactile.png").read_bytes()[:4] == b"\x89PNG"
     code, _, err = _run(capsys, "plot", str(tmp_path / "nothing"))
     assert code == 1 and "no tactile.txt" in err
