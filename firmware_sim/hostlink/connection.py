@@ -88,6 +88,10 @@ class Connection:
         self.dropped_bytes = 0
         """Bytes discarded by :attr:`Overflow.DROP_OLDEST`."""
         self.session: Session | None = None
+        self.tx_filter: Callable[[bytes], bytes] | None = None
+        """Fault injection: applied to every chunk sent to the host (may corrupt or drop bytes)."""
+        self.rx_filter: Callable[[bytes], bytes] | None = None
+        """Fault injection: applied to every chunk received from the host."""
 
     def __repr__(self) -> str:
         return f"<Connection {self.transport} {self.peer}{' closed' if self._closed else ''}>"
@@ -112,6 +116,8 @@ class Connection:
 
         Sending on a closed connection does nothing (the host is gone; the firmware need not care).
         """
+        if self.tx_filter is not None:
+            data = self.tx_filter(data)
         if not data:
             return
         with self._lock:

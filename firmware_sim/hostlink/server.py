@@ -247,6 +247,10 @@ class ByteStreamServer(ABC):
     def _received(self, conn: Connection, data: bytes) -> None:
         """Hand received bytes to the connection's session."""
         conn.bytes_in += len(data)
+        if conn.rx_filter is not None:
+            data = conn.rx_filter(data)
+            if not data:
+                return
 
         def run() -> None:
             session = conn.session

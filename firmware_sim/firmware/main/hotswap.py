@@ -38,6 +38,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
+from firmware_sim.assembly.slots import OPEN_BELOW_V
+
 log = logging.getLogger(__name__)
 
 DETECT_DEBOUNCE_S = 0.050
@@ -50,9 +52,9 @@ UNPLUG_DEBOUNCE_S = 0.002
 as empty and cut off, in s. Assumption: short, so that a pulled finger's supply is cut within a
 few ms (the pins leave together on removal, so there is no bounce to ride out)."""
 
-OPEN_THRESHOLD_V = 0.10
-"""A detection reading below this is an open circuit (no finger), in V. Assumption (the smallest
-slot voltage sits well above it)."""
+OPEN_THRESHOLD_V = OPEN_BELOW_V
+"""A detection reading below this is an open circuit (no finger), in V: the slot table's
+:data:`~firmware_sim.assembly.slots.OPEN_BELOW_V`."""
 
 POWER_GOOD_TIMEOUT_S = 0.050
 """How long after EN the switch must report power good, in s (5× the 10 ms soft-start ramp).
