@@ -340,8 +340,10 @@ class PicoFirmware:
                 log.warning("pico: palm joint %d angle sensor out of range", j)
         films = []
         for ch in range(4):
-            f = codes[2 + ch] * d.film_newton_per_code - self.film_offsets_n[ch]
-            films.append(self._film_filters[ch].update(max(f, 0.0)))
+            # average the integer codes (exact in float: no residue once the load is gone)
+            code = self._film_filters[ch].update(codes[2 + ch])
+            f = code * d.film_newton_per_code - self.film_offsets_n[ch]
+            films.append(f if f > 0.0 else 0.0)
         self.film_forces_n = (films[0], films[1], films[2], films[3])
         self.palm = combine_palm(self.film_forces_n, self.calibration)
         changed = first
