@@ -346,9 +346,14 @@ def clearance(lines: Lines, x: F64, y: F64) -> F64:
 def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
     """Largest inscribed circle of each R: radius (M,) and centre x, y (M,), exactly.
 
-    The LP max r s.t. a_h·p + r ≤ b_h has an optimal vertex where three constraints are tight;
-    all 20 triples of the six sides are solved by Cramer's rule, as (20, M) arrays, and the best
-    feasible one is kept. An empty R gives 0.
+    The LP max r s.t. a_h·p + r ≤ b_h has an optimal vertex where three constraints are tight, so
+    its centre is one of the 20 points p_t equidistant from a triple t of the six sides (Cramer's
+    rule, as (20, M) arrays). Instead of testing each vertex for feasibility and keeping the
+    largest feasible r_t, the radius is taken as max_t clearance(p_t), clearance(p) =
+    min_h (b_h − a_h·p): every clearance(p_t) is the radius of a circle inside R (a lower bound)
+    and the optimal vertex attains the optimum, so the two agree — without r_t, the feasibility
+    masks or the dead band (a vertex outside by ε ≤ DEAD_BAND can no longer lift r by ε). An
+    empty R gives 0.
     """
     ax, ay, b = lines.ax, lines.ay, lines.b
     i, j, k = _TRIPLES[:, 0], _TRIPLES[:, 1], _TRIPLES[:, 2]
@@ -357,18 +362,21 @@ def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
     # Cofactors of the rows [ax, ay, 1]: det = Σ_i ax_i (ay_j − ay_k) over cyclic (i, j, k).
     cx0, cx1, cx2 = y1 - y2, y2 - y0, y0 - y1
     cy0, cy1, cy2 = x2 - x1, x0 - x2, x1 - x0
-    cr0, cr1, cr2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
     det = x0 * cx0 + x1 * cx1 + x2 * cx2
     ok = np.abs(det) > PARALLEL_SIN
     inv = 1.0 / np.where(ok, det, 1.0)
     x = (b0 * cx0 + b1 * cx1 + b2 * cx2) * inv
     y = (b0 * cy0 + b1 * cy1 + b2 * cy2) * inv
-    r = (b0 * cr0 + b1 * cr1 + b2 * cr2) * inv
+    clear = np.where(ok, np.inf, -np.inf)  # (20, M); singular triples have no centre
+    slack, tmp = np.empty(x.shape), np.empty(x.shape)
     for h in range(6):
-        ok &= x * ax[h] + y * ay[h] + r - b[h] <= DEAD_BAND
-    r = np.where(ok, r, -np.inf)
-    best = np.argmax(r, axis=0)[None]
-    radius = np.take_along_axis(r, best, axis=0)[0]
+        np.multiply(x, ax[h], out=slack)
+        np.multiply(y, ay[h], out=tmp)
+        slack += tmp
+        np.subtract(b[h], slack, out=slack)
+        np.minimum(clear, slack, out=clear)
+    best = np.argmax(clear, axis=0)[None]
+    radius = np.take_along_axis(clear, best, axis=0)[0]
     cx = np.take_along_axis(x, best, axis=0)[0]
     cy = np.take_along_axis(y, best, axis=0)[0]
     return np.where(np.isfinite(radius), np.maximum(radius, 0.0), 0.0), cx, cy
