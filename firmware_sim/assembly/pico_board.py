@@ -95,6 +95,7 @@ class PicoBoard:
         for j, b in enumerate(bridges):
             plant.connect_drive(j, b)
         self._own_trigger: TriggerGenerator | None = None
+        self._makes_trigger = trigger is None
         if trigger is None:
             trigger = GpioLine("pico.trigger")
             self._own_trigger = TriggerGenerator(clock, trigger, period_s=SAMPLE_PERIOD_S)
@@ -113,6 +114,15 @@ class PicoBoard:
         )
         self._last_step_ns = clock.now_ns
 
+    def _arm(self) -> None:
+        clock = self.clock
+        self._plant_task = clock.call_every(
+            SAMPLE_PERIOD_S, self._step_plant, name="pico.plant", priority=PLANT_PRIORITY
+        )
+        self._last_step_ns = clock.now_ns
+        if self._makes_trigger:
+            self._own_trigger = TriggerGenerator(clock, self.trigger, period_s=SAMPLE_PERIOD_S)
+
     # -- power -------------------------------------------------------------------------------
     @property
     def powered(self) -> bool:
@@ -123,6 +133,8 @@ class PicoBoard:
         """Supply on: the firmware boots (readings valid after its boot time, joints off)."""
         if self.firmware.running:
             return
+        if self._plant_task.cancelled:  # powered again after close(): back on the clock
+            self._arm()
         self.spi.reset()
         self.firmware.start()
 
@@ -131,11 +143,13 @@ class PicoBoard:
         self.firmware.stop()
 
     def close(self) -> None:
-        """Detach from the clock (the plant and the board's own trigger stop)."""
+        """Power off and detach from the clock (the plant and the board's own trigger stop);
+        a later :meth:`power_on` attaches again."""
         self.power_off()
         self._plant_task.cancel()
         if self._own_trigger is not None:
             self._own_trigger.stop()
+            self._own_trigger = None
 
     # -- the SPI link ------------------------------------------------------------------------
     def spi_transfer(self, data: bytes) -> bytes:
