@@ -567,6 +567,10 @@ class Hand:
                     f"({detail})"
                 )
         reply = pend.reply
+        if isinstance(reply, ConnectionLost):
+            raise ConnectionFailed(
+                f"the hand at {self.url} closed the connection during the hello ({reply})"
+            ) from reply
         if isinstance(reply, BaseException):
             raise reply
         if isinstance(reply, m.Reject):
@@ -724,15 +728,28 @@ class Hand:
 
         :raises WaitTimeout: none within ``timeout`` s; it carries the recent states.
         """
-        latest = self._last_state
-        if latest is not None and predicate(latest):
-            return latest
-        deadline = time.monotonic() + timeout
-        for state in self.states(timeout=timeout):
-            if predicate(state):
-                return state
-            if time.monotonic() >= deadline:
-                break
+        sub: _Subscription[HandState] = _Subscription()
+        with self._subs_lock:
+            self._state_subs.append(sub)
+        try:
+            latest = self._last_state
+            if latest is not None and predicate(latest):
+                return latest
+            deadline = time.monotonic() + timeout
+            while True:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                item = sub.get(remaining)
+                if item is None or item is _CLOSED:
+                    break
+                assert isinstance(item, HandState)
+                if predicate(item):
+                    return item
+        finally:
+            with self._subs_lock:
+                if sub in self._state_subs:
+                    self._state_subs.remove(sub)
         raise WaitTimeout(what, timeout, list(self._history))
 
     # ------------------------------------------------------------------ events

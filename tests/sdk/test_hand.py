@@ -300,3 +300,40 @@ def test_close_gives_the_lease_back(peer: FakeHandPeer) -> None:
     assert peer.watchdog_ms == 0
     with Hand.connect(peer.url) as again:
         assert again.lease.held
+
+
+def test_a_peer_that_hangs_up_during_the_hello_is_a_connection_failure() -> None:
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    port = server.getsockname()[1]
+
+    def hang_up() -> None:
+        conn, _ = server.accept()
+        conn.recv(64)
+        conn.close()
+
+    th = threading.Thread(target=hang_up)
+    th.start()
+    try:
+        with pytest.raises(ConnectionFailed, match="closed the connection during the hello"):
+            Hand.connect(f"tcp://127.0.0.1:{port}", timeout=2.0)
+    finally:
+        th.join(2)
+        server.close()
+
+
+def test_the_two_finger_variant() -> None:
+    from protocol.host import ProductType
+
+    with (
+        FakeHandPeer(product=ProductType.HAND_2F, present_mask=0b111) as two,
+        Hand.connect(two.url) as hand,
+    ):
+        assert hand.product_type == "2F"
+        s = hand.state()
+        assert len(s.joints) == 6 and "M0" not in s.joints
+        assert s.tactile["palm"].channels_mn == (100.0, 200.0)
+        assert len(s.tactile_mn()) == 10
+        with pytest.raises(ValueError, match="unknown joint 'M0' on the 2F hand"):
+            hand.move({"M0": 10})
