@@ -104,7 +104,7 @@ class Lines:
 
     def take(self, columns: NDArray[np.intp]) -> Lines:
         """The same lines for a subset of the candidates (contiguous copies)."""
-        return Lines(self.ax[:, columns], self.ay[:, columns], self.b[:, columns])
+        return Lines(*(np.take(r, columns, axis=1) for r in (self.ax, self.ay, self.b)))
 
 
 def edge_normals(vertices: F64) -> F64:
@@ -188,7 +188,7 @@ class Contacts:
 
     def take(self, columns: NDArray[np.intp]) -> Contacts:
         """The same contacts for a subset of the candidates."""
-        return Contacts(*(getattr(self, f.name)[:, columns] for f in fields(self)))
+        return Contacts(*(np.take(getattr(self, f.name), columns, axis=1) for f in fields(self)))
 
 
 def signed_area(c: Contacts) -> F64:
@@ -235,101 +235,101 @@ def clipped_cones(c: Contacts, area: F64) -> tuple[Lines, Mask]:
     return Lines(ax, ay, ax * px + ay * py), nonempty
 
 
-# Vertices of R lie among the 3 apexes and the 12 crossings of sides of different cones.
-_CROSS = np.array(
+_TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
+_PAIRS = np.array(list(itertools.combinations(range(6), 2)), dtype=np.intp)  # 15 line pairs u < w
+# Row of the ordered pair (h, g) in the stacked (30, M) per-pair arrays: [u-sided; w-sided].
+_ORDERED = np.array(
     [
-        (r1, r2)
-        for j, k in ((0, 1), (0, 2), (1, 2))
-        for r1 in (2 * j, 2 * j + 1)
-        for r2 in (2 * k, 2 * k + 1)
+        [
+            int(np.flatnonzero((_PAIRS[:, 0] == min(h, g)) & (_PAIRS[:, 1] == max(h, g)))[0])
+            + (15 if h > g else 0)
+            for g in range(6)
+            if g != h
+        ]
+        for h in range(6)
     ],
     dtype=np.intp,
-)
-# The five candidate vertices on each of the six lines (indices into the 15 points).
-_ON_LINE = np.array(
-    [[h // 2] + [3 + i for i, (r1, r2) in enumerate(_CROSS) if h in (r1, r2)] for h in range(6)],
-    dtype=np.intp,
-)
-_TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
+)  # (6, 5)
+_CROSS_CONE = _PAIRS[:, 0] // 2 != _PAIRS[:, 1] // 2  # the 12 pairs of sides of different cones
 
 
 @dataclass(frozen=True)
-class Vertices:
-    """Candidate vertices of R, each (15, M): 3 apexes then 12 crossings, and which are in R.
+class Sides:
+    """The side of R on each of the six lines, as an interval of t along it, each (6, M).
 
-    ``duplicate`` (6, M) flags lines that repeat an earlier line of the same candidate (two cones
-    clipped by one triangle side), so that a side of R is counted once.
+    A point of line h at coordinate t is b_h·a_h + t·τ_h, with τ_h = a_h turned by +90°.
+    ``valid`` is False where the line does not touch R; ``duplicate`` flags a line that repeats
+    an earlier line of the same candidate (two cones clipped by one triangle side), so that a
+    side of R is counted once.
     """
 
-    x: F64
-    y: F64
-    ok: Mask
+    t_lo: F64
+    t_hi: F64
+    valid: Mask
     duplicate: Mask
 
 
-def region_vertices(c: Contacts, lines: Lines) -> Vertices:
-    """The 15 candidate vertices of R and which lie in all six half-planes (dead band).
+def region_sides(lines: Lines) -> Sides:
+    """The sides of R: each line clipped by the other five (one-dimensional clipping).
 
-    Crossings use Cramer's rule on the 12 line pairs; pairs with |det| ≤ PARALLEL_SIN are not
-    vertices. Those near-parallel pairs are also the only ones that can be duplicates, so the
-    duplicate test runs on that (rare) sparse set instead of on all 12 pairs of every candidate.
+    On line h, constraint g reads t·c_hg ≤ b_g − b_h·d_hg with c_hg = a_h × a_g and
+    d_hg = a_h·a_g: an upper bound on t where c_hg > 0, a lower bound where c_hg < 0, and for a
+    parallel pair (|c| ≤ PARALLEL_SIN) all or nothing (dead band). Both orders of a pair share
+    c and d, so the work is 15 pairs on (15, M) arrays; the 30 bounds are then gathered into a
+    (6, 5, M) table and reduced with masked ``min`` / ``max`` (``where=``). This replaces the
+    enumeration of 15 candidate vertices and their 90 point-in-half-plane tests: R is the
+    intersection of the six half-planes and bounded (it lies in the contact triangle), so the
+    clipped interval of each line is exactly that line's side of R.
     """
     ax, ay, b = lines.ax, lines.ay, lines.b
-    r1, r2 = _CROSS[:, 0], _CROSS[:, 1]
-    a1x, a1y, b1 = ax[r1], ay[r1], b[r1]
-    a2x, a2y, b2 = ax[r2], ay[r2], b[r2]
-    det = a1x * a2y - a1y * a2x
-    crossing = np.abs(det) > PARALLEL_SIN
-    inv = 1.0 / np.where(crossing, det, 1.0)
+    u, w = _PAIRS[:, 0], _PAIRS[:, 1]
+    aux, auy, bu = ax[u], ay[u], b[u]
+    awx, awy, bw = ax[w], ay[w], b[w]
+    c = aux * awy - auy * awx
+    d = aux * awx + auy * awy
+    n_uw = bw - bu * d  # line u, constraint w: t·c ≤ n_uw
+    n_wu = bu - bw * d  # line w, constraint u: t·(−c) ≤ n_wu
+    parallel = np.abs(c) <= PARALLEL_SIN
+    inv = 1.0 / np.where(parallel, 1.0, c)
     m = ax.shape[1]
-    px, py = np.empty((15, m)), np.empty((15, m))
-    px[:3], py[:3] = c.x, c.y
-    px[3:] = (b1 * a2y - b2 * a1y) * inv
-    py[3:] = (a1x * b2 - a2x * b1) * inv
-    ok = np.ones((15, m), dtype=bool)
-    ok[3:] = crossing
-    resid = np.empty((15, m))
-    tmp = np.empty((15, m))
-    for h in range(6):
-        np.multiply(px, ax[h], out=resid)
-        np.multiply(py, ay[h], out=tmp)
-        resid += tmp
-        resid -= b[h]
-        ok &= resid <= DEAD_BAND
+    t_all, c_all = np.empty((30, m)), np.empty((30, m))
+    np.multiply(n_uw, inv, out=t_all[:15])
+    np.multiply(n_wu, inv, out=t_all[15:])
+    np.negative(t_all[15:], out=t_all[15:])
+    c_all[:15], c_all[15:] = c, -c
+    t = t_all[_ORDERED]  # (6, 5, M)
+    cc = c_all[_ORDERED]
+    t_hi = np.min(t, axis=1, where=cc > PARALLEL_SIN, initial=np.inf)
+    t_lo = np.max(t, axis=1, where=cc < -PARALLEL_SIN, initial=-np.inf)
+    valid = (t_lo <= t_hi) & np.isfinite(t_lo) & np.isfinite(t_hi)
     duplicate = np.zeros((6, m), dtype=bool)
-    p, q = np.nonzero(~crossing)
-    same = (a1x[p, q] * a2x[p, q] + a1y[p, q] * a2y[p, q] > 0) & (
-        np.abs(b1[p, q] - b2[p, q]) <= DEAD_BAND
-    )
-    duplicate[r2[p[same]], q[same]] = True
-    return Vertices(px, py, ok, duplicate)
+    p, q = np.nonzero(parallel)  # rare: handled on the sparse set
+    valid[u[p[n_uw[p, q] < -DEAD_BAND]], q[n_uw[p, q] < -DEAD_BAND]] = False
+    valid[w[p[n_wu[p, q] < -DEAD_BAND]], q[n_wu[p, q] < -DEAD_BAND]] = False
+    same = _CROSS_CONE[p] & (d[p, q] > 0) & (np.abs(bu[p, q] - bw[p, q]) <= DEAD_BAND)
+    duplicate[w[p[same]], q[same]] = True
+    return Sides(t_lo, t_hi, valid, duplicate)
 
 
-def area_centroid(lines: Lines, v: Vertices) -> tuple[F64, F64, F64]:
-    """Area (M,) in mm² and area centroid x, y (M,) of R from its flagged vertices.
+def area_centroid(lines: Lines, sides: Sides) -> tuple[F64, F64, F64]:
+    """Area (M,) in mm² and area centroid x, y (M,) of R from its sides.
 
-    R is split into one triangle per side, from a point inside (the vertices' mean) to that side's
-    extreme vertices along it; this needs no angular sort. A point of line h at coordinate t along
-    it is b_h·a_h + t·τ_h, with τ_h = a_h turned by +90°. The extremes are masked reductions
-    (``where=``) over the five candidate vertices of each line, with no ±inf temporaries.
+    R is split into one triangle per side, from a point inside (the mean of the sides'
+    endpoints) to that side's endpoints; this needs no angular sort of the vertices.
     """
     ax, ay, b = lines.ax, lines.ay, lines.b
-    w = v.ok.astype(np.float64)
-    count = np.maximum(w.sum(axis=0), 1.0)
-    inner_x = (v.x * w).sum(axis=0) / count
-    inner_y = (v.y * w).sum(axis=0) / count
-    t = v.y[_ON_LINE] * ax[:, None] - v.x[_ON_LINE] * ay[:, None]  # (6, 5, M)
-    on_ok = v.ok[_ON_LINE]
-    has = on_ok.any(axis=1)
-    t_hi = np.where(has, np.max(t, axis=1, where=on_ok, initial=-np.inf), 0.0)
-    t_lo = np.where(has, np.min(t, axis=1, where=on_ok, initial=np.inf), 0.0)
-    length = t_hi - t_lo
-    height = b - inner_x * ax - inner_y * ay
-    part = 0.5 * np.maximum(height, 0.0) * np.maximum(length, 0.0)  # (6, M)
-    part[v.duplicate] = 0.0
-    t_sum = t_hi + t_lo
+    valid = sides.valid
+    length = np.where(valid, sides.t_hi - sides.t_lo, 0.0)
+    t_sum = np.where(valid, sides.t_hi + sides.t_lo, 0.0)
     mid_x = 2.0 * b * ax - t_sum * ay  # p_lo + p_hi, x
     mid_y = 2.0 * b * ay + t_sum * ax
+    weight = valid.astype(np.float64)
+    count = np.maximum(2.0 * weight.sum(axis=0), 1.0)
+    inner_x = (mid_x * weight).sum(axis=0) / count
+    inner_y = (mid_y * weight).sum(axis=0) / count
+    height = b - inner_x * ax - inner_y * ay
+    part = 0.5 * np.maximum(height, 0.0) * length  # (6, M)
+    part[sides.duplicate] = 0.0
     area = part.sum(axis=0)
     mx = ((part * mid_x).sum(axis=0) + area * inner_x) / 3.0
     my = ((part * mid_y).sum(axis=0) + area * inner_y) / 3.0
@@ -465,8 +465,12 @@ def region_polygon(contacts: F64, normals: F64, mu: float) -> F64:
     lines, nonempty = clipped_cones(c, signed_area(c))
     if not nonempty[0]:
         return np.zeros((0, 2))
-    v = region_vertices(c, lines)
-    p = np.stack([v.x[:, 0][v.ok[:, 0]], v.y[:, 0][v.ok[:, 0]]], axis=-1)
+    sd = region_sides(lines)
+    h = np.flatnonzero(sd.valid[:, 0])
+    ax, ay, off = lines.ax[h, 0], lines.ay[h, 0], lines.b[h, 0]
+    t = np.concatenate([sd.t_lo[h, 0], sd.t_hi[h, 0]])
+    ax, ay, off = np.tile(ax, 2), np.tile(ay, 2), np.tile(off, 2)
+    p = np.stack([off * ax - t * ay, off * ay + t * ax], axis=-1)
     if len(p) == 0:
         return np.zeros((0, 2))
     centre = p.mean(axis=0)

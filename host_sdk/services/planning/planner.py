@@ -185,8 +185,8 @@ def evaluate_candidates(
         lines, keep = geometry.clipped_cones(c, area)
         # Only candidates whose R can be non-empty go on to the vertex enumeration.
         sel = np.flatnonzero(keep)
-        cs, ls = c.take(sel), lines.take(sel)
-        region, gx, gy = geometry.area_centroid(ls, geometry.region_vertices(cs, ls))
+        ls = lines.take(sel)
+        region, gx, gy = geometry.area_centroid(ls, geometry.region_sides(ls))
         inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
         idx, ls = sel[inside], ls.take(inside)
         if mode == "reproduction":
