@@ -288,24 +288,26 @@ def region_sides(lines: Lines) -> Sides:
     c = aux * awy - auy * awx
     d = aux * awx + auy * awy
     n_uw = bw - bu * d  # line u, constraint w: t·c ≤ n_uw
-    n_wu = bu - bw * d  # line w, constraint u: t·(−c) ≤ n_wu
-    parallel = np.abs(c) <= PARALLEL_SIN
+    pos, neg = c > PARALLEL_SIN, c < -PARALLEL_SIN
+    parallel = ~(pos | neg)
     inv = 1.0 / np.where(parallel, 1.0, c)
     m = ax.shape[1]
-    t_all, c_all = np.empty((30, m)), np.empty((30, m))
+    t_all = np.empty((30, m))  # [t on line u from w; t on line w from u]
     np.multiply(n_uw, inv, out=t_all[:15])
-    np.multiply(n_wu, inv, out=t_all[15:])
-    np.negative(t_all[15:], out=t_all[15:])
-    c_all[:15], c_all[15:] = c, -c
-    t = t_all[_ORDERED]  # (6, 5, M)
-    cc = c_all[_ORDERED]
-    t_hi = np.min(t, axis=1, where=cc > PARALLEL_SIN, initial=np.inf)
-    t_lo = np.max(t, axis=1, where=cc < -PARALLEL_SIN, initial=-np.inf)
-    valid = (t_lo <= t_hi) & np.isfinite(t_lo) & np.isfinite(t_hi)
+    np.multiply(bw, d, out=t_all[15:])  # −n_wu, so that the product is n_wu / (−c)
+    t_all[15:] -= bu
+    t_all[15:] *= inv
+    upper = np.concatenate([pos, neg])[_ORDERED]  # (6, 5, M): c_hg > 0 bounds t from above
+    lower = np.concatenate([neg, pos])[_ORDERED]
+    t = t_all[_ORDERED]
+    t_hi = np.where(upper, t, np.inf).min(axis=1)
+    t_lo = np.where(lower, t, -np.inf).max(axis=1)
+    valid = (t_lo <= t_hi) & (t_hi - t_lo < np.inf)  # R is bounded: an infinite side is none
     duplicate = np.zeros((6, m), dtype=bool)
     p, q = np.nonzero(parallel)  # rare: handled on the sparse set
     valid[u[p[n_uw[p, q] < -DEAD_BAND]], q[n_uw[p, q] < -DEAD_BAND]] = False
-    valid[w[p[n_wu[p, q] < -DEAD_BAND]], q[n_wu[p, q] < -DEAD_BAND]] = False
+    n_wu = bu[p, q] - bw[p, q] * d[p, q]  # line w, constraint u: t·(−c) ≤ n_wu
+    valid[w[p[n_wu < -DEAD_BAND]], q[n_wu < -DEAD_BAND]] = False
     same = _CROSS_CONE[p] & (d[p, q] > 0) & (np.abs(bu[p, q] - bw[p, q]) <= DEAD_BAND)
     duplicate[w[p[same]], q[same]] = True
     return Sides(t_lo, t_hi, valid, duplicate)
