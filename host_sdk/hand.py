@@ -693,9 +693,7 @@ class Hand:
         :raises WaitTimeout: no state within ``timeout``.
         :raises ConnectionLost: the link broke (and ``reconnect`` is off).
         """
-        sub: _Subscription[HandState] = _Subscription()
-        with self._subs_lock:
-            self._state_subs.append(sub)
+        sub: _Subscription[HandState] = self._subscribe(self._state_subs)
         try:
             while True:
                 item = sub.get(timeout)
@@ -728,9 +726,7 @@ class Hand:
 
         :raises WaitTimeout: none within ``timeout`` s; it carries the recent states.
         """
-        sub: _Subscription[HandState] = _Subscription()
-        with self._subs_lock:
-            self._state_subs.append(sub)
+        sub: _Subscription[HandState] = self._subscribe(self._state_subs)
         try:
             latest = self._last_state
             if latest is not None and predicate(latest):
@@ -759,9 +755,7 @@ class Hand:
 
         :raises WaitTimeout: no event within ``timeout`` s.
         """
-        sub: _Subscription[Event] = _Subscription()
-        with self._subs_lock:
-            self._event_subs.append(sub)
+        sub: _Subscription[Event] = self._subscribe(self._event_subs)
         try:
             while True:
                 item = sub.get(timeout)
@@ -1307,6 +1301,17 @@ class Hand:
             raise FingerNotPresent("any", self.fingers_present)
         return [(j, v) for j in present]
 
+    def _subscribe(self, subs: list[_Subscription[T]]) -> _Subscription[T]:
+        """A new subscription; ended at once if the hand is closed or the link is gone."""
+        sub: _Subscription[T] = _Subscription()
+        with self._subs_lock:
+            if self._closing.is_set():
+                sub.end(_CLOSED)
+            elif self._lost_error is not None and not self.reconnect:
+                sub.end(self._lost_error)
+            subs.append(sub)
+        return sub
+
     @staticmethod
     def _remove(items: list[Any], item: Any) -> None:
         if item in items:
@@ -1437,7 +1442,8 @@ class Hand:
 
     def _connection_lost(self, exc: ConnectionLost) -> None:
         self._connected.clear()
-        self._lost_error = ConnectionLost(f"lost the connection to {self.url}: {exc}")
+        with self._subs_lock:
+            self._lost_error = ConnectionLost(f"lost the connection to {self.url}: {exc}")
         self._fail_pending(self._lost_error)
         log.warning("%s", self._lost_error)
         self._on_event(Event(EventKind.CONNECTION_LOST, str(self._lost_error)))
@@ -1446,8 +1452,8 @@ class Hand:
             return
         with self._subs_lock:
             subs: list[_Subscription[Any]] = [*self._state_subs, *self._event_subs]
-        for sub in subs:
-            sub.end(self._lost_error)
+            for sub in subs:
+                sub.end(self._lost_error)
         with self._state_cond:
             self._state_cond.notify_all()
 
