@@ -144,7 +144,7 @@ _POSTURES = {
 _MOTION_TYPES = frozenset(
     cls.TYPE
     for cls in (
-        m.Stop,
+        m.ConfigureWatchdog,
         m.Reset,
         m.Release,
         m.SetPosture,
@@ -154,9 +154,15 @@ _MOTION_TYPES = frozenset(
         m.SetMaxCurrent,
         m.SetSpeed,
         m.SetReportRate,
+        m.RtkpRecord,
+        m.RtkpClear,
+        m.ConfigWrite,
+        m.SetNetwork,
+        m.ResetNetwork,
     )
 )
-"""Requests that need the control lease (checked before sending)."""
+"""Requests that move or reconfigure the hand: they need the control lease (checked before
+sending). ``Stop`` is not among them: an emergency stop goes out from any client, watchers too."""
 
 T = TypeVar("T")
 
@@ -945,7 +951,10 @@ class Hand:
     # ------------------------------------------------------------------ hand commands
 
     def stop(self, joint: str | None = None, *, finger: str | None = None) -> None:
-        """Stop driving: every joint (no argument), one joint, or both joints of a finger."""
+        """Stop driving: every joint (no argument), one joint, or both joints of a finger.
+
+        Allowed without the control lease (an emergency stop is never refused for that).
+        """
         if joint is not None and finger is not None:
             raise ValueError("give a joint or a finger, not both")
         if joint is not None:

@@ -365,6 +365,13 @@ class FakeHandPeer:
                 return
             conn.send(m.ConfigPage(seq, msg.slot, msg.page, len(pages), tuple(pages[msg.page])))
             return
+        if isinstance(msg, m.Stop):  # an emergency stop is accepted from every client
+            with self._lock:
+                for (s, jid), j in self.joints.items():
+                    if msg.slot in (255, s) and msg.joint in (255, jid):
+                        j.mode = JointMode.IDLE
+            conn.send(ack)
+            return
         # everything below needs the lease
         if conn.role is not LeaseRole.HOLDER:
             conn.send(m.Reject(seq, msg.TYPE, RejectCode.NOT_LEASE_HOLDER, "not the lease holder"))
@@ -398,13 +405,6 @@ class FakeHandPeer:
             with self._lock:
                 for j in self.joints.values():
                     j.mode, j.target = JointMode.POSITION, 0.0
-            conn.send(ack)
-            return
-        if isinstance(msg, m.Stop):
-            with self._lock:
-                for (s, jid), j in self.joints.items():
-                    if msg.slot in (255, s) and msg.joint in (255, jid):
-                        j.mode = JointMode.IDLE
             conn.send(ack)
             return
         if isinstance(msg, m.SetReportRate):

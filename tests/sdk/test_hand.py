@@ -164,7 +164,12 @@ def test_lease_one_controls_others_watch_take_over_is_explicit(
         n = len(peer.received_of(m.JointControl))
         with pytest.raises(LeaseError, match=r"hand\.lease\.take_over"):
             watcher.move({"L0": 10})
+        with pytest.raises(LeaseError):
+            watcher.config_write("left", {"j0.current.max_current": 600})
         assert len(peer.received_of(m.JointControl)) == n  # nothing sent
+        assert not peer.received_of(m.ConfigWrite)
+        watcher.stop()  # an emergency stop goes out from a watcher too
+        assert peer.received_of(m.Stop)
         watcher.lease.take_over()
         assert watcher.lease.held
         watcher.move({"L0": 5})
