@@ -268,6 +268,10 @@ class Sides:
     valid: Mask
     duplicate: Mask
 
+    def take(self, columns: NDArray[np.intp]) -> Sides:
+        """The same sides for a subset of the candidates."""
+        return Sides(*(np.take(getattr(self, f.name), columns, axis=1) for f in fields(self)))
+
 
 def region_sides(lines: Lines) -> Sides:
     """The sides of R: each line clipped by the other five (one-dimensional clipping).
@@ -345,20 +349,26 @@ def clearance(lines: Lines, x: F64, y: F64) -> F64:
     return (lines.b - (x * lines.ax + y * lines.ay)).min(axis=0)
 
 
-def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
-    """Largest inscribed circle of each R: radius (M,) and centre x, y (M,), exactly.
+def _triples_of(k: int) -> NDArray[np.intp]:
+    return np.array(list(itertools.combinations(range(k), 3)), dtype=np.intp).reshape(-1, 3)
+
+
+_TRIPLES_OF = {k: _triples_of(k) for k in range(3, 7)}
+
+
+def _chebyshev_of_lines(ax: F64, ay: F64, b: F64) -> tuple[F64, F64, F64]:
+    """Largest circle inside ``ax·x + ay·y ≤ b`` (K, M): radius and centre x, y (M,).
 
     The LP max r s.t. a_h·p + r ≤ b_h has an optimal vertex where three constraints are tight, so
-    its centre is one of the 20 points p_t equidistant from a triple t of the six sides (Cramer's
-    rule, as (20, M) arrays). Instead of testing each vertex for feasibility and keeping the
+    its centre is one of the C(K, 3) points p_t equidistant from a triple t of the lines (Cramer's
+    rule, as (C(K, 3), M) arrays). Instead of testing each vertex for feasibility and keeping the
     largest feasible r_t, the radius is taken as max_t clearance(p_t), clearance(p) =
-    min_h (b_h − a_h·p): every clearance(p_t) is the radius of a circle inside R (a lower bound)
-    and the optimal vertex attains the optimum, so the two agree — without r_t, the feasibility
-    masks or the dead band (a vertex outside by ε ≤ DEAD_BAND can no longer lift r by ε). An
-    empty R gives 0.
+    min_h (b_h − a_h·p): every clearance(p_t) is the radius of a circle inside the region (a lower
+    bound) and the optimal vertex attains the optimum, so the two agree — without r_t, the
+    feasibility masks or the dead band (a vertex outside by ε ≤ DEAD_BAND cannot lift r by ε).
     """
-    ax, ay, b = lines.ax, lines.ay, lines.b
-    i, j, k = _TRIPLES[:, 0], _TRIPLES[:, 1], _TRIPLES[:, 2]
+    tri = _TRIPLES_OF[len(ax)]
+    i, j, k = tri[:, 0], tri[:, 1], tri[:, 2]
     x0, x1, x2, y0, y1, y2 = ax[i], ax[j], ax[k], ay[i], ay[j], ay[k]
     b0, b1, b2 = b[i], b[j], b[k]
     # Cofactors of the rows [ax, ay, 1]: det = Σ_i ax_i (ay_j − ay_k) over cyclic (i, j, k).
@@ -369,9 +379,9 @@ def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
     inv = 1.0 / np.where(ok, det, 1.0)
     x = (b0 * cx0 + b1 * cx1 + b2 * cx2) * inv
     y = (b0 * cy0 + b1 * cy1 + b2 * cy2) * inv
-    clear = np.where(ok, np.inf, -np.inf)  # (20, M); singular triples have no centre
+    clear = np.where(ok, np.inf, -np.inf)  # singular triples have no centre
     slack, tmp = np.empty(x.shape), np.empty(x.shape)
-    for h in range(6):
+    for h in range(len(ax)):
         np.multiply(x, ax[h], out=slack)
         np.multiply(y, ay[h], out=tmp)
         slack += tmp
@@ -382,6 +392,37 @@ def chebyshev_radius(lines: Lines) -> tuple[F64, F64, F64]:
     cx = np.take_along_axis(x, best, axis=0)[0]
     cy = np.take_along_axis(y, best, axis=0)[0]
     return np.where(np.isfinite(radius), np.maximum(radius, 0.0), 0.0), cx, cy
+
+
+def chebyshev_radius(lines: Lines, sides: Sides | None = None) -> tuple[F64, F64, F64]:
+    """Largest inscribed circle of each R: radius (M,) and centre x, y (M,), exactly.
+
+    Without ``sides`` the LP runs over all six lines (20 triples). With them, only the lines that
+    carry a side of R (valid, not a duplicate) enter: the others are redundant constraints — R
+    is the intersection of its sides' half-planes — so the optimum is the same, but R has only
+    3–4 sides for most candidates, i.e. 1–4 triples instead of 20. Candidates are grouped by their
+    number k of sides and each group is solved on its own (k, M_k) arrays, the kept lines in
+    their original order (so each triple's arithmetic is unchanged). An empty R gives 0.
+    """
+    if sides is None:
+        return _chebyshev_of_lines(lines.ax, lines.ay, lines.b)
+    m = lines.ax.shape[1]
+    radius, cx, cy = np.zeros(m), np.zeros(m), np.zeros(m)
+    kept = sides.valid & ~sides.duplicate
+    count = kept.sum(axis=0)
+    for k in range(3, 7):
+        cols = np.flatnonzero(count == k)
+        if len(cols) == 0:
+            continue
+        rows = np.argsort(~kept[:, cols], axis=0, kind="stable")[:k]  # kept lines first, in order
+        sub = lines.take(cols)
+        ax, ay, b = (np.take_along_axis(r, rows, axis=0) for r in (sub.ax, sub.ay, sub.b))
+        radius[cols], cx[cols], cy[cols] = _chebyshev_of_lines(ax, ay, b)
+    rest = np.flatnonzero(count < 3)  # degenerate R (a sliver with coincident sides): all lines
+    if len(rest):
+        sub = lines.take(rest)
+        radius[rest], cx[rest], cy[rest] = _chebyshev_of_lines(sub.ax, sub.ay, sub.b)
+    return radius, cx, cy
 
 
 _WRENCH_PAIRS = np.array(list(itertools.combinations(range(6), 2)), dtype=np.intp)  # 15

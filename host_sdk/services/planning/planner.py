@@ -186,15 +186,16 @@ def evaluate_candidates(
         # Only candidates whose R can be non-empty go on to the vertex enumeration.
         sel = np.flatnonzero(keep)
         ls = lines.take(sel)
-        region, gx, gy = geometry.area_centroid(ls, geometry.region_sides(ls))
+        sd = geometry.region_sides(ls)
+        region, gx, gy = geometry.area_centroid(ls, sd)
         inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
-        idx, ls = sel[inside], ls.take(inside)
+        idx, ls, sd = sel[inside], ls.take(inside), sd.take(inside)
         if mode == "reproduction":
             fc[lo + idx] = True
             a_n[lo + idx] = region[inside]
             r_n[lo + idx] = geometry.clearance(ls, gx[inside], gy[inside])
             continue
-        radius = geometry.chebyshev_radius(ls)[0]
+        radius = geometry.chebyshev_radius(ls, sd)[0]
         # An R with an interior point makes the grasp force-closed (the chapter's test is
         # sufficient, planner-notes.md): forces through a point of R, inside every cone, balance
         # any wrench. Where R holds a disc of radius > INTERIOR_SURE_MM that margin dwarfs the
