@@ -55,7 +55,7 @@ ASSIGNMENTS: tuple[tuple[int, ...], ...] = tuple(itertools.permutations(range(3)
 INTERIOR_SURE_MM = 1e-4
 """Exact mode: an R holding a disc of this radius (mm) is force-closed without the wrench test."""
 
-_JOINT_BLOCK = 256
+_JOINT_BLOCK = 64
 
 
 @dataclass(frozen=True)
