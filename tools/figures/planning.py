@@ -3,22 +3,32 @@ pure-Python oracle on the same input, in the same run."""
 
 from __future__ import annotations
 
+import statistics
 import time
 from collections.abc import Callable
 
 from tools.benchkit import Measurement, figure
 
+ROUNDS = 5
+"""Interleaved rounds of the comparison (each: a few runs of ours, one run of the oracle)."""
 
-def _best_of(fn: Callable[[], object], repeats: int) -> float:
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+OURS_PER_ROUND = 3
+"""Runs of the vectorised planner per round; the round keeps their minimum (scheduler spikes)."""
+
+
+def _seconds(fn: Callable[[], object]) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def _measure(mode: str) -> Measurement:
+    """Median over interleaved rounds, so that ours and the oracle see the same machine load.
+
+    The machine is shared: measuring one side after the other lets a change of load between the
+    two phases move the ratio by 2× or more. Each round times ours (minimum of a few runs) and
+    then the oracle once; the figure is the median of the rounds for each side.
+    """
     from host_sdk.services.planning import SEED_EXAMPLE_POLYGON_MM, oracle, plan_grasps
 
     poly = SEED_EXAMPLE_POLYGON_MM
@@ -30,9 +40,11 @@ def _measure(mode: str) -> Measurement:
         return oracle.ranked(oracle.evaluate(poly, 0.55, 10, mode))
 
     ours()  # warm-up (imports, caches)
-    value = _best_of(ours, 7)
-    baseline = _best_of(theirs, 2)
-    return Measurement(value, baseline, "pure-Python oracle")
+    mine, base = [], []
+    for _ in range(ROUNDS):
+        mine.append(min(_seconds(ours) for _ in range(OURS_PER_ROUND)))
+        base.append(_seconds(theirs))
+    return Measurement(statistics.median(mine), statistics.median(base), "pure-Python oracle")
 
 
 @figure(
