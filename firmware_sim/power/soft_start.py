@@ -9,8 +9,9 @@ load switch (e-fuse) between the 12 V rail and the slot's pogo pins, with a cont
   :data:`POWER_GOOD_FRACTION` of the rail;
 * ``disable()`` cuts the output at once (the output discharge is assumed to take much less than a
   1 ms main-board tick);
-* a load current above :data:`OVERCURRENT_TRIP_A` latches the switch off and raises its fault pin
-  (``fault``) until it is disabled and enabled again;
+* a load current above :data:`OVERCURRENT_TRIP_A` for :data:`OVERCURRENT_TRIP_DELAY_S` (or above
+  three times it, at once) latches the switch off and raises its fault pin (``fault``) until it
+  is disabled and enabled again;
 * a brown-out of the rail drops the output and restarts the ramp when the rail returns.
 
 Time is read from the clock (``now`` in s), so the ramp is exact whatever the tick rate of whoever
@@ -39,6 +40,15 @@ OVERCURRENT_TRIP_A = 1.5
 shorted finger within the 2 A input budget of hand-spec §1."""
 
 
+OVERCURRENT_TRIP_DELAY_S = 0.005
+"""An over-current must last this long to trip the switch (the e-fuse's circuit-breaker timer);
+above :data:`SHORT_CIRCUIT_FACTOR` × the trip level it trips at once. Assumption: motor start and
+stall transients of a few ms are normal and must not cut a finger."""
+
+SHORT_CIRCUIT_FACTOR = 3.0
+"""Load current, as a multiple of the trip level, that trips the switch without delay."""
+
+
 class SlotPowerSwitch:
     """The soft-start supply switch of one finger slot.
 
@@ -65,6 +75,7 @@ class SlotPowerSwitch:
         self._enabled = False
         self._ramp_start: float | None = None
         self._tripped = False
+        self._over_since: float | None = None
         self._load: Callable[[], float] = lambda: 0.0
         self.enable_count = 0
         """How often the switch has been enabled (each one is a soft start)."""
@@ -136,11 +147,18 @@ class SlotPowerSwitch:
         return max(0.0, self._load())
 
     def _check_trip(self) -> None:
-        if (
-            self._enabled
-            and not self._tripped
-            and self.output_voltage > 0
-            and self._load() > self.trip_a
+        if not self._enabled or self._tripped or self.output_voltage <= 0:
+            self._over_since = None
+            return
+        load = self._load()
+        if load <= self.trip_a:
+            self._over_since = None
+            return
+        now = self._clock.now
+        if self._over_since is None:
+            self._over_since = now
+        if load > SHORT_CIRCUIT_FACTOR * self.trip_a or (
+            now - self._over_since >= OVERCURRENT_TRIP_DELAY_S - 1e-9
         ):
             self._tripped = True
 

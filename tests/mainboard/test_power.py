@@ -68,7 +68,16 @@ def test_overcurrent_latches_until_enable_is_cycled() -> None:
     sw.enable()
     clock.advance(0.02)
     assert not sw.fault and sw.output_current_a == pytest.approx(0.3)
-    load[0] = 3.0
+    load[0] = 2.0  # above the 1.5 A trip level: trips after the breaker delay, not at once
+    assert not sw.fault
+    clock.advance(0.002)
+    assert not sw.fault
+    clock.advance(0.004)
+    assert sw.fault and sw.output_voltage == 0.0
+    sw.disable()
+    sw.enable()
+    clock.advance(0.02)
+    load[0] = 5.0  # a short: at once
     assert sw.fault and sw.output_voltage == 0.0
     load[0] = 0.3
     assert sw.fault  # latched

@@ -111,6 +111,7 @@ class _PendingParam:
     param_id: int
     expected: int
     callback: ParamCallback
+    partial: bool = False
     results: list[ParamResult] = field(default_factory=list)
     timer: Task | None = None
 
@@ -183,6 +184,12 @@ class CanMaster:
         self._sync_task: Task | None = None
         self._hb_task: Task | None = None
         self._t0 = clock.now
+        self._in_isr = False
+        self._isr_again = False
+        self.nodes_present: Callable[[], bool] = lambda: True
+        """Whether any node is on the bus to talk to (set by the firmware): SYNC and the main
+        board's heartbeat are not sent to an empty bus, where every frame would only count up
+        the transmit error counter for want of an acknowledgement."""
 
     # ---- life cycle ----
 
@@ -235,11 +242,15 @@ class CanMaster:
         return len(self._txq)
 
     def _sync(self) -> None:
+        if not self.nodes_present():
+            return
         self._sync_seq = (self._sync_seq + 1) & 0xFFFF
         t_us = round((self._clock.now - self._t0) * 1e6) & 0xFFFF_FFFF
         self.queue("SYNC", {"sequence": self._sync_seq, "time_us": t_us})
 
     def _heartbeat(self, boot: bool = False) -> None:
+        if not self.nodes_present():
+            return
         major, minor, patch = FIRMWARE_VERSION
         self.queue(
             "HEARTBEAT",
@@ -321,10 +332,13 @@ class CanMaster:
         value: float = 0,
         expected: int = 1,
         timeout_s: float = PARAM_TIMEOUT_S,
+        partial: bool = False,
     ) -> None:
         """Send a PARAM_REQUEST and call ``callback`` with the ``expected`` responses (or None).
 
-        A response with a status other than OK ends the wait early.
+        A response with a status other than OK ends the wait early. With ``partial``, a timeout
+        hands over the responses that did arrive (possibly none) instead of None, so the caller
+        can ask again for what is missing.
         """
         signals: dict[str, float] = {
             "op": int(op),
@@ -336,7 +350,7 @@ class CanMaster:
                 ParamType.FLOAT32: "value_f32",
             }[value_type]: value,
         }
-        pending = _PendingParam(node, op, param_id, expected, callback)
+        pending = _PendingParam(node, op, param_id, expected, callback, partial)
         pending.timer = self._clock.call_later(
             timeout_s, lambda: self._param_timeout(pending), name="main-param-timeout"
         )
@@ -346,8 +360,14 @@ class CanMaster:
     def _param_timeout(self, pending: _PendingParam) -> None:
         if pending in self._pending:
             self._pending.remove(pending)
-            log.info("node %d: no answer to PARAM_REQUEST %s", pending.node, pending.op.name)
-            pending.callback(None)
+            log.info(
+                "node %d: %d of %d answers to PARAM_REQUEST %s",
+                pending.node,
+                len(pending.results),
+                pending.expected,
+                pending.op.name,
+            )
+            pending.callback(pending.results if pending.partial else None)
 
     def cancel_requests(self, node: int) -> None:
         """Fail every pending parameter request to ``node`` (it was unplugged)."""
@@ -359,11 +379,31 @@ class CanMaster:
 
     # ---- receive ----
 
+    def on_interrupt(self) -> None:
+        """The CAN controller's interrupt service routine (INT asserted): drain the RX buffers at
+        once (the MCP2515 holds only two frames), book finished transmissions and refill the TX
+        buffers. Safe against re-entry from the chip's INT line."""
+        if self._in_isr:
+            self._isr_again = True
+            return
+        self._in_isr = True
+        try:
+            while True:
+                self._isr_again = False
+                for arb_id, data in self.port.receive():
+                    self._on_frame(arb_id, data)
+                self._flush_tx()
+                if not self._isr_again:
+                    break
+        finally:
+            self._in_isr = False
+        self._watch_error_state()
+
     def tick(self) -> None:
-        """Drain the RX buffers, refill the TX buffers, watch the error state (1 kHz)."""
-        for arb_id, data in self.port.receive():
-            self._on_frame(arb_id, data)
-        self._flush_tx()
+        """The 1 kHz housekeeping: anything the ISR left, TX backlog, the error state."""
+        self.on_interrupt()
+
+    def _watch_error_state(self) -> None:
         state = self.port.error_state
         if state != self._own_state:
             self._own_state = state

@@ -55,6 +55,7 @@ from protocol.host.limits import (
     PARAMS_PER_PAGE,
     REPORT_RATE_MAX_HZ,
 )
+from protocol.params import ConfigState
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +64,15 @@ TICK_S = 0.001
 
 MAIN_VERSION = "1.0.0"
 """The emulated main board firmware's version text."""
+
+CONFIRM_TIMEOUT_S = 0.030
+"""How long the main board waits for every finger addressed by a motion command to confirm it
+(STATUS.command_seq, sent as soon as a finger takes a command) before it refuses the command to
+the host, in s. Assumption: a finger takes a command at its next 1 ms tick; 30 ms leaves room for a
+loaded bus. The palm's confirmation is its ``ack_seq`` on the next SPI transfers."""
+
+PICO_CONFIG_VERSION = 1
+"""The configuration version reported for the palm board, which runs on built-in tuning."""
 
 DEFAULT_SPEED_DPS = 70.0
 """Position-move speed before the host sets one (the measured joint speed, hand-spec §1)."""
@@ -211,14 +221,17 @@ class MainBoardFirmware:
         self._busy: set[int] = set()
         self._palm_present = False
         self._faults_reported: dict[int, FaultBits] = {}
+        self._confirms: list[_Confirm] = []
         self.on_report: list[Callable[[messages.HandState], None]] = []
         """Called with every HandState sent (tests, figures)."""
         hotswap.add_listener(self._slot_event)
         can.accepting = self._accepting
+        can.nodes_present = lambda: bool(hotswap.present_slots())
         can.on_boot.append(self._node_booted)
         can.on_heard.append(self._node_heard)
         can.on_fault.append(self._node_fault)
         can.on_can_error.append(self._can_error)
+        can.on_status.append(self._node_status)
 
     # ---- life cycle ----
 
@@ -241,6 +254,8 @@ class MainBoardFirmware:
         self.hotswap.tick(now)
         self.can.tick()
         self._check_palm(now)
+        if self._confirms:
+            self._check_confirms(now)
         if self.watchdog_enabled and self.watchdog.check(now):
             self._watchdog_fired()
 
@@ -604,7 +619,14 @@ class MainBoardFirmware:
     ) -> messages.Message:
         self._check_slot(m.slot)
         if m.slot == PALM_SLOT:
-            raise Refused(RejectCode.NOT_SUPPORTED, "the palm board keeps no finger configuration")
+            # The pico runs on its built-in tuning (no configuration in flash): version 1, normal.
+            return messages.FingerConfigVersion(
+                ref_seq=seq,
+                slot=m.slot,
+                version_num=PICO_CONFIG_VERSION,
+                version_name="pico built-in",
+                state=ConfigState.NORMAL,
+            )
         image = self.can.images[m.slot]
         return messages.FingerConfigVersion(
             ref_seq=seq,
@@ -653,12 +675,16 @@ class MainBoardFirmware:
         else:
             self.can.command_joints(m.slot, CanMode.HOLD, joints)
 
-    def _reset(self, s: HostSession, m: messages.Reset, seq: int) -> None:
-        for slot in self.hotswap.operational_slots():
-            self.can.command(slot, CanMode.POSITION, 0.0, 0.0)
-        if self.palm is not None and self._palm_present:
+    def _reset(self, s: HostSession, m: messages.Reset, seq: int) -> object:
+        sent = {
+            slot: self.can.command(slot, CanMode.POSITION, 0.0, 0.0)
+            for slot in self.hotswap.operational_slots()
+        }
+        palm = self.palm is not None and self._palm_present
+        if self.palm is not None and palm:
             self.palm.position(0, 0.0)
             self.palm.position(1, 0.0)
+        return self._confirm(s, seq, m.TYPE, sent, palm)
 
     def _release(self, s: HostSession, m: messages.Release, seq: int) -> None:
         self.can.stop_nodes(StopAction.RELEASE)
@@ -682,27 +708,34 @@ class MainBoardFirmware:
         self.palm.position(0, palm_deg[0])
         self.palm.position(1, palm_deg[1])
 
-    def _set_posture(self, s: HostSession, m: messages.SetPosture, seq: int) -> None:
+    def _set_posture(self, s: HostSession, m: messages.SetPosture, seq: int) -> object:
         palm_deg, _fingers, _gap = self._posture_fingers(m.posture)
         self._set_palm(palm_deg)
+        return self._confirm(s, seq, m.TYPE, {}, True)
 
-    def _grasp_distance(self, s: HostSession, m: messages.GraspDistance, seq: int) -> None:
+    def _grasp_distance(self, s: HostSession, m: messages.GraspDistance, seq: int) -> object:
         palm_deg, fingers, gap = self._posture_fingers(m.posture)
         try:
             q0 = closing_angle_deg(gap, m.distance_mm)
         except GraspNotPossible as exc:
             raise Refused(RejectCode.OUT_OF_RANGE, str(exc)) from exc
         self._set_palm(palm_deg)
-        for slot in fingers:
-            self.can.command(slot, CanMode.POSITION, round(q0, 2), round(-q0, 2))
+        sent = {
+            slot: self.can.command(slot, CanMode.POSITION, round(q0, 2), round(-q0, 2))
+            for slot in fingers
+        }
+        return self._confirm(s, seq, m.TYPE, sent, True)
 
-    def _grasp_current(self, s: HostSession, m: messages.GraspCurrent, seq: int) -> None:
+    def _grasp_current(self, s: HostSession, m: messages.GraspCurrent, seq: int) -> object:
         palm_deg, fingers, _gap = self._posture_fingers(m.posture)
         self._set_palm(palm_deg)
-        for slot in fingers:
-            self.can.command(slot, CanMode.CURRENT, m.current0_ma, m.current1_ma)
+        sent = {
+            slot: self.can.command(slot, CanMode.CURRENT, m.current0_ma, m.current1_ma)
+            for slot in fingers
+        }
+        return self._confirm(s, seq, m.TYPE, sent, True)
 
-    def _joint_control(self, s: HostSession, m: messages.JointControl, seq: int) -> None:
+    def _joint_control(self, s: HostSession, m: messages.JointControl, seq: int) -> object:
         for target in m.targets:  # check everything before anything moves
             self._check_slot(target.slot)
         by_slot: dict[int, dict[JointMode, dict[int, float]]] = {}
@@ -710,14 +743,20 @@ class MainBoardFirmware:
             by_slot.setdefault(target.slot, {}).setdefault(target.mode, {})[target.joint] = (
                 target.value
             )
+        sent: dict[int, int] = {}
+        palm = False
         for slot, modes in by_slot.items():
             for mode, joints in modes.items():
                 if slot == PALM_SLOT:
                     assert self.palm is not None
                     for joint, value in joints.items():
                         self.palm.position(joint, value)
+                    palm = True
                     continue
-                self.can.command(slot, _HOST_TO_CAN_MODE[mode], joints.get(0), joints.get(1))
+                sent[slot] = self.can.command(
+                    slot, _HOST_TO_CAN_MODE[mode], joints.get(0), joints.get(1)
+                )
+        return self._confirm(s, seq, m.TYPE, sent, palm)
 
     def _set_max_current(self, s: HostSession, m: messages.SetMaxCurrent, seq: int) -> None:
         for item in m.limits:
@@ -768,7 +807,6 @@ class MainBoardFirmware:
 
     def _rtkp_get(self, s: HostSession, m: messages.RtkpGet, seq: int) -> object:
         self._finger_only(m.slot, "runtime key parameters")
-        expected = len(catalogue.RUNTIME_KEY_PARAMETERS)
         slot = m.slot
 
         def done(results: list[ParamResult] | None) -> None:
@@ -782,8 +820,54 @@ class MainBoardFirmware:
             s.send(messages.RtkpReport(ref_seq=seq, slot=slot, params=_param_values(results)))
 
         self._busy.add(slot)
-        self.can.param_request(slot, ParamOp.READ_RTKP, done, expected=expected)
+        ids = [p.id for p in catalogue.RUNTIME_KEY_PARAMETERS]
+        self._read_params(slot, ParamOp.READ_RTKP, ids, done)
         return _NO_REPLY
+
+    def _read_params(
+        self,
+        slot: int,
+        op: ParamOp,
+        ids: list[int],
+        done: Callable[[list[ParamResult] | None], None],
+    ) -> None:
+        """Read a whole parameter set with one ``op`` request, then ask again one by one for any
+        answer the bus lost (a robust master does not give up on one dropped frame)."""
+        wanted = set(ids)
+
+        def collected(results: list[ParamResult] | None) -> None:
+            got = {r.param_id: r for r in results or ()}
+            if any(r.status is not ParamStatus.OK for r in got.values()):
+                done(list(got.values()))
+                return
+            missing = sorted(wanted - set(got))
+            if not missing:
+                done(list(got.values()))
+                return
+            if results is None or (not results and len(missing) == len(wanted)):
+                done(None)  # the node does not answer at all
+                return
+            log.info("slot %d: %d answers lost; reading them one by one", slot, len(missing))
+
+            def one(pid: int, rest: list[int]) -> None:
+                def answered(r: list[ParamResult] | None) -> None:
+                    if r is None:
+                        done(None)
+                        return
+                    for item in r:
+                        got[item.param_id] = ParamResult(
+                            item.node, op, item.param_id, item.status, item.value
+                        )
+                    if rest:
+                        one(rest[0], rest[1:])
+                    else:
+                        done(list(got.values()))
+
+                self.can.param_request(slot, ParamOp.READ, answered, param_id=pid)
+
+            one(missing[0], missing[1:])
+
+        self.can.param_request(slot, op, collected, expected=len(ids), partial=True)
 
     def _rtkp_op(self, s: HostSession, slot: int, op: ParamOp, seq: int, msg_type: int) -> object:
         self._finger_only(slot, "runtime key parameters")
@@ -836,7 +920,7 @@ class MainBoardFirmware:
             )
 
         self._busy.add(slot)
-        self.can.param_request(slot, ParamOp.READ_ALL, done, expected=count)
+        self._read_params(slot, ParamOp.READ_ALL, [p.id for p in catalogue.PARAMETERS], done)
         return _NO_REPLY
 
     def _config_write(self, s: HostSession, m: messages.ConfigWrite, seq: int) -> object:
@@ -891,6 +975,72 @@ class MainBoardFirmware:
     def _reset_network(self, s: HostSession, m: messages.ResetNetwork, seq: int) -> None:
         self.network = FACTORY_NETWORK
 
+    # ---- confirmation of motion commands by the boards ----
+
+    def _confirm(
+        self, s: HostSession, seq: int, msg_type: int, sent: dict[int, int], palm: bool
+    ) -> object:
+        """Answer when every board addressed has taken its command (or refuse on timeout)."""
+        if not sent and not palm:
+            return None
+        spi_transfers = self.palm.transfers if self.palm is not None else 0
+        refusals = self.palm.refusals if self.palm is not None else 0
+        self._confirms.append(
+            _Confirm(
+                s,
+                seq,
+                msg_type,
+                dict(sent),
+                palm,
+                self._clock.now + CONFIRM_TIMEOUT_S,
+                spi_transfers,
+                refusals,
+            )
+        )
+        return _NO_REPLY
+
+    def _node_status(self, node: int) -> None:
+        if self._confirms:
+            self._check_confirms(self._clock.now)
+
+    def _check_confirms(self, now: float) -> None:
+        for c in list(self._confirms):
+            for slot, cmd_seq in list(c.nodes.items()):
+                image = self.can.images.get(slot)
+                # taken: the node's last command is this one or a later one (8-bit sequence)
+                if image is not None and 0 <= (image.command_seq - cmd_seq) & 0xFF < 0x80:
+                    del c.nodes[slot]
+            palm_refused = False
+            if c.palm and self.palm is not None:
+                if self.palm.refusals > c.palm_refusals:
+                    palm_refused = True
+                elif self.palm.settled and self.palm.transfers >= c.palm_transfers + 2:
+                    c.palm = False
+            done = not c.nodes and not c.palm
+            if not (done or palm_refused or now >= c.deadline):
+                continue
+            self._confirms.remove(c)
+            if c.session.closed:
+                continue
+            if done and not palm_refused:
+                self.counters.acks += 1
+                c.session.ack(c.seq, c.msg_type)
+                continue
+            self.counters.rejects += 1
+            who = [f"slot {n}" for n in sorted(c.nodes)] + (["the palm"] if c.palm else [])
+            code = RejectCode.OUT_OF_RANGE if palm_refused or c.nodes else RejectCode.TIMEOUT
+            for n in c.nodes:
+                image = self.can.images.get(n)
+                if image is not None and image.config_state is ConfigState.BROKEN:
+                    code = RejectCode.CONFIG_BROKEN
+            c.session.reject(
+                c.seq,
+                c.msg_type,
+                code,
+                f"{' and '.join(who)} did not take the command (a target outside the board's "
+                "configured limits, or the board is stopped by a fault); the other boards did",
+            )
+
     # ---- status for the emulator's API ----
 
     def slot_states(self) -> dict[int, SlotState]:
@@ -900,6 +1050,18 @@ class MainBoardFirmware:
     def lease_role(self, session: HostSession) -> LeaseRole:
         """``session``'s lease role."""
         return self.lease.role(session)
+
+
+@dataclass
+class _Confirm:
+    session: HostSession
+    seq: int
+    msg_type: int
+    nodes: dict[int, int]
+    palm: bool
+    deadline: float
+    palm_transfers: int
+    palm_refusals: int
 
 
 _NO_REPLY = object()

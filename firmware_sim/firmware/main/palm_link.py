@@ -27,6 +27,21 @@ class PalmLink(Protocol):
         """The pico firmware's version text (empty while absent)."""
         ...
 
+    @property
+    def transfers(self) -> int:
+        """Transfers made so far (a command is taken or refused within two)."""
+        ...
+
+    @property
+    def refusals(self) -> int:
+        """Commands the pico refused so far (the previous targets were kept)."""
+        ...
+
+    @property
+    def settled(self) -> bool:
+        """True once the latest change was taken or refused."""
+        ...
+
     def position(self, joint: int, angle_deg: float) -> None:
         """Move palm joint ``joint`` (0 left base, 1 right base) to ``angle_deg``."""
         ...

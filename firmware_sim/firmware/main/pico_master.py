@@ -62,6 +62,9 @@ _TIME_OFFSET = 16
 """Byte offsets in the command layout of protocol.spi.frames (seq u8 at 0, sync_time_us u32 at
 16…19); checked against the layout at import."""
 
+_Targets = tuple[list[JointMode], list[float], list[float], list[float], CommandFlags]
+"""A snapshot of the command's contents (modes, targets, speeds, current limits, flags)."""
+
 SpiTransfer = Callable[[bytes], bytes]
 """One full-duplex transfer: MOSI bytes in, MISO bytes out (same length)."""
 
@@ -100,6 +103,10 @@ class PicoMaster:
         self._currents = [0.0, 0.0]  # 0: the pico's own default limit
         self._flags = CommandFlags.NONE
         self._body: bytearray | None = None
+        self._accepted = self._snapshot()
+        self._change_seq: int | None = None
+        self.refusals = 0
+        """Palm commands the pico refused (the targets went back to the last accepted ones)."""
         self._seq = 0
         self._last_raw = b""
         self._status: PicoStatus | None = None
@@ -112,6 +119,27 @@ class PicoMaster:
         """Consecutive transfers whose ``ack_seq`` lagged by more than one: the pico refused the
         command (0 once it takes one again)."""
         self._task: Task | None = None
+
+    def _snapshot(self) -> _Targets:
+        return (
+            list(self._modes),
+            list(self._targets),
+            list(self._speeds),
+            list(self._currents),
+            self._flags,
+        )
+
+    def _restore(self, snap: _Targets) -> None:
+        modes, targets, speeds, currents, flags = snap
+        self._modes, self._targets = list(modes), list(targets)
+        self._speeds, self._currents = list(speeds), list(currents)
+        self._flags = flags
+        self._body = None
+
+    @property
+    def settled(self) -> bool:
+        """True when the pico has taken (or refused, and we reverted) the latest change."""
+        return self._change_seq is None
 
     # ---- life cycle ----
 
@@ -205,6 +233,7 @@ class PicoMaster:
 
     def _command_body(self) -> bytearray:
         if self._body is None:
+            self._change_seq = (self._seq + 1) & 0xFF  # the transfer that first carries it
             joints = tuple(
                 PalmJointCommand(
                     self._modes[j], self._targets[j], self._speeds[j], self._currents[j]
@@ -232,11 +261,19 @@ class PicoMaster:
         ack = miso[1]
         if ((seq - 1 - ack) & 0xFF) > 1 and self.transfers > 2:
             # The link works (the CRC is good) but the pico did not take our last command.
-            if not self.commands_refused:
-                log.warning("the pico board refuses the main board's palm command")
             self.commands_refused += 1
+            change = self._change_seq
+            if change is not None and ((seq - 1 - change) & 0xFF) < 0x80:
+                log.warning("the pico board refused a palm command; keeping the previous targets")
+                self.refusals += 1
+                self._change_seq = None
+                self._restore(self._accepted)
         else:
             self.commands_refused = 0
+            change = self._change_seq
+            if change is not None and ((ack - change) & 0xFF) < 0x80:
+                self._change_seq = None
+                self._accepted = self._snapshot()
         if miso[2:_DATA] != self._last_raw[2:_DATA] or self._status is None:
             self._status_stale = True
         self._last_raw = miso
