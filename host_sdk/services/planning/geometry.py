@@ -236,21 +236,23 @@ def clipped_cones(c: Contacts, area: F64) -> tuple[Lines, Mask]:
 
 
 _TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
-_PAIRS = np.array(list(itertools.combinations(range(6), 2)), dtype=np.intp)  # 15 line pairs u < w
-# Row of the ordered pair (h, g) in the stacked (30, M) per-pair arrays: [u-sided; w-sided].
+# The 12 pairs u < w of sides of different cones (sides of one cone meet at its apex).
+_PAIRS = np.array(
+    [(u, w) for u, w in itertools.combinations(range(6), 2) if u // 2 != w // 2], dtype=np.intp
+)
+# Row of the ordered pair (h, g) in the stacked (24, M) per-pair arrays: [u-sided; w-sided].
 _ORDERED = np.array(
     [
         [
             int(np.flatnonzero((_PAIRS[:, 0] == min(h, g)) & (_PAIRS[:, 1] == max(h, g)))[0])
-            + (15 if h > g else 0)
+            + (len(_PAIRS) if h > g else 0)
             for g in range(6)
-            if g != h
+            if g // 2 != h // 2
         ]
         for h in range(6)
     ],
     dtype=np.intp,
-)  # (6, 5)
-_CROSS_CONE = _PAIRS[:, 0] // 2 != _PAIRS[:, 1] // 2  # the 12 pairs of sides of different cones
+)  # (6, 4)
 
 
 @dataclass(frozen=True)
@@ -273,17 +275,19 @@ class Sides:
         return Sides(*(np.take(getattr(self, f.name), columns, axis=1) for f in fields(self)))
 
 
-def region_sides(lines: Lines) -> Sides:
+def region_sides(lines: Lines, apex_x: F64, apex_y: F64) -> Sides:
     """The sides of R: each line clipped by the other five (one-dimensional clipping).
 
-    On line h, constraint g reads t·c_hg ≤ b_g − b_h·d_hg with c_hg = a_h × a_g and
-    d_hg = a_h·a_g: an upper bound on t where c_hg > 0, a lower bound where c_hg < 0, and for a
-    parallel pair (|c| ≤ PARALLEL_SIN) all or nothing (dead band). Both orders of a pair share
-    c and d, so the work is 15 pairs on (15, M) arrays; the 30 bounds are then gathered into a
-    (6, 5, M) table and reduced with masked ``min`` / ``max`` (``where=``). This replaces the
-    enumeration of 15 candidate vertices and their 90 point-in-half-plane tests: R is the
-    intersection of the six half-planes and bounded (it lies in the contact triangle), so the
-    clipped interval of each line is exactly that line's side of R.
+    ``apex_x``, ``apex_y`` (3, M) are the contacts. On line h, constraint g reads
+    t·c_hg ≤ b_g − b_h·d_hg with c_hg = a_h × a_g and d_hg = a_h·a_g: an upper bound on t where
+    c_hg > 0, a lower bound where c_hg < 0, and for a parallel pair (|c| ≤ PARALLEL_SIN) all or
+    nothing (dead band). The two sides of one cone need no such test: each is a ray from the apex
+    (the lo side starts there, t ≥ t_apex; the hi side ends there, t ≤ t_apex). That leaves the
+    12 pairs of sides of different cones; both orders of a pair share c and d, so the work is
+    done on (12, M) arrays, and the 24 bounds are gathered into a (6, 4, M) table and reduced.
+    This replaces enumerating 15 candidate vertices and their 90 point-in-half-plane tests: R is
+    the intersection of the six half-planes and bounded (it lies in the contact triangle), so
+    each line's clipped interval is exactly its side of R.
     """
     ax, ay, b = lines.ax, lines.ay, lines.b
     u, w = _PAIRS[:, 0], _PAIRS[:, 1]
@@ -295,24 +299,29 @@ def region_sides(lines: Lines) -> Sides:
     pos, neg = c > PARALLEL_SIN, c < -PARALLEL_SIN
     parallel = ~(pos | neg)
     inv = 1.0 / np.where(parallel, 1.0, c)
-    m = ax.shape[1]
-    t_all = np.empty((30, m))  # [t on line u from w; t on line w from u]
-    np.multiply(n_uw, inv, out=t_all[:15])
-    np.multiply(bw, d, out=t_all[15:])  # −n_wu, so that the product is n_wu / (−c)
-    t_all[15:] -= bu
-    t_all[15:] *= inv
-    upper = np.concatenate([pos, neg])[_ORDERED]  # (6, 5, M): c_hg > 0 bounds t from above
+    m, half = ax.shape[1], len(_PAIRS)
+    t_all = np.empty((2 * half, m))  # [t on line u from w; t on line w from u]
+    np.multiply(n_uw, inv, out=t_all[:half])
+    np.multiply(bw, d, out=t_all[half:])  # −n_wu, so that the product is n_wu / (−c)
+    t_all[half:] -= bu
+    t_all[half:] *= inv
+    upper = np.concatenate([pos, neg])[_ORDERED]  # (6, 4, M): c_hg > 0 bounds t from above
     lower = np.concatenate([neg, pos])[_ORDERED]
     t = t_all[_ORDERED]
     t_hi = np.where(upper, t, np.inf).min(axis=1)
     t_lo = np.where(lower, t, -np.inf).max(axis=1)
+    # t_apex = τ_h·C with τ_h = a_h turned by +90°: lo sides (even rows) start at their apex,
+    # hi sides (odd rows) end there.
+    t_apex = np.repeat(apex_y, 2, axis=0) * ax - np.repeat(apex_x, 2, axis=0) * ay
+    np.maximum(t_lo[0::2], t_apex[0::2], out=t_lo[0::2])
+    np.minimum(t_hi[1::2], t_apex[1::2], out=t_hi[1::2])
     valid = (t_lo <= t_hi) & (t_hi - t_lo < np.inf)  # R is bounded: an infinite side is none
     duplicate = np.zeros((6, m), dtype=bool)
     p, q = np.nonzero(parallel)  # rare: handled on the sparse set
     valid[u[p[n_uw[p, q] < -DEAD_BAND]], q[n_uw[p, q] < -DEAD_BAND]] = False
     n_wu = bu[p, q] - bw[p, q] * d[p, q]  # line w, constraint u: t·(−c) ≤ n_wu
     valid[w[p[n_wu < -DEAD_BAND]], q[n_wu < -DEAD_BAND]] = False
-    same = _CROSS_CONE[p] & (d[p, q] > 0) & (np.abs(bu[p, q] - bw[p, q]) <= DEAD_BAND)
+    same = (d[p, q] > 0) & (np.abs(bu[p, q] - bw[p, q]) <= DEAD_BAND)
     duplicate[w[p[same]], q[same]] = True
     return Sides(t_lo, t_hi, valid, duplicate)
 
@@ -508,7 +517,7 @@ def region_polygon(contacts: F64, normals: F64, mu: float) -> F64:
     lines, nonempty = clipped_cones(c, signed_area(c))
     if not nonempty[0]:
         return np.zeros((0, 2))
-    sd = region_sides(lines)
+    sd = region_sides(lines, c.x, c.y)
     h = np.flatnonzero(sd.valid[:, 0])
     ax, ay, off = lines.ax[h, 0], lines.ay[h, 0], lines.b[h, 0]
     t = np.concatenate([sd.t_lo[h, 0], sd.t_hi[h, 0]])

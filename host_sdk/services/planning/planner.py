@@ -186,7 +186,7 @@ def evaluate_candidates(
         # Only candidates whose R can be non-empty go on to the vertex enumeration.
         sel = np.flatnonzero(keep)
         ls = lines.take(sel)
-        sd = geometry.region_sides(ls)
+        sd = geometry.region_sides(ls, np.take(c.x, sel, axis=1), np.take(c.y, sel, axis=1))
         region, gx, gy = geometry.area_centroid(ls, sd)
         inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
         idx, ls, sd = sel[inside], ls.take(inside), sd.take(inside)
