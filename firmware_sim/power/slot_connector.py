@@ -74,6 +74,7 @@ class SlotConnector:
         self.bounce_s = bounce_s
         self._module: object | None = None
         self._edges: list[_Edge] = []
+        self._settled_at = 0.0
         self._on_change: list[Callable[[SlotConnector], None]] = []
         self.comm_enabled = False
         """The slot's CAN bus switch, driven by the main board: the finger's transceiver reaches
@@ -110,6 +111,7 @@ class SlotConnector:
             closed = not closed
         edges.append(_Edge(max(t, now), True))
         self._edges = edges
+        self._settled_at = edges[-1].t
         self._notify()
 
     def unplug(self) -> object | None:
@@ -136,6 +138,8 @@ class SlotConnector:
         if self._module is None:
             return False
         now = self._clock.now
+        if now >= self._settled_at:
+            return True
         state = False
         for edge in self._edges:
             if edge.t > now:

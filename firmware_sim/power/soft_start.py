@@ -134,9 +134,10 @@ class SlotPowerSwitch:
         now = self._clock.now
         if self._ramp_start is None:
             self._ramp_start = now
-        if self.ramp_s == 0:
+        elapsed = now - self._ramp_start
+        if elapsed >= self.ramp_s:
             return self.rail.voltage
-        fraction = (now - self._ramp_start) / self.ramp_s
+        fraction = elapsed / self.ramp_s
         return self.rail.voltage * min(1.0, max(0.0, fraction))
 
     @property

@@ -226,7 +226,7 @@ class MainBoardFirmware:
         """Called with every HandState sent (tests, figures)."""
         hotswap.add_listener(self._slot_event)
         can.accepting = self._accepting
-        can.nodes_present = lambda: bool(hotswap.present_slots())
+        can.nodes_present = lambda: bool(hotswap.operational_slots())
         can.on_boot.append(self._node_booted)
         can.on_heard.append(self._node_heard)
         can.on_fault.append(self._node_fault)
