@@ -78,5 +78,15 @@ class Adc:
 
     def scan(self, sequence: Sequence[int]) -> list[int]:
         """Convert a regular sequence of channels in order (one scan, as DMA would collect it)."""
-        convert = self.convert
-        return [convert(ch) for ch in sequence]
+        if not self.powered:
+            raise PeripheralUnpowered("ADC scan started while the board is unpowered")
+        sources = self._sources
+        if any(not 0 <= ch < len(sources) or sources[ch] is None for ch in sequence):
+            return [self.convert(ch) for ch in sequence]
+        scale, full = self._scale, self.full_scale
+        out = []
+        for ch in sequence:
+            code = int(sources[ch]() * scale + 0.5)  # type: ignore[misc]
+            out.append(0 if code < 0 else (full if code > full else code))
+        self.conversions += len(sequence)
+        return out

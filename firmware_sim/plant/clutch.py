@@ -7,7 +7,8 @@ plunger is pushed out of its groove and the joint runs free of the drive; while 
 ring it drags with ``μ·F_p·r_c``. When the torque falls below T_max it drops into the nearest
 groove,
 which may be one or more grooves from where it started: the joint then sits ``k·pitch`` away from
-the drive.
+the drive. Breaking away takes the excess torque for a short while (the plunger climbs the groove's
+flank): see :attr:`PlungerClutchParams.breakaway_impulse_s`.
 
 The seed gives the formula but no F_p, r_c, θ or groove count: the values are assumptions chosen so
 that T_max is about 1.4 × each joint's drive torque at its current limit (the motor must not slip
@@ -30,6 +31,11 @@ class PlungerClutchParams:
     groove_half_angle_rad: float
     groove_count: int = 24
     land_friction_coefficient: float = 0.15
+    breakaway_impulse_s: float = 0.002
+    """The plunger has to climb its groove's flank before the joint is free: the torque in excess
+    of T_max, integrated over time, must reach ``breakaway_impulse_s × T_max`` (2 ms at twice T_max;
+    assumption). A millisecond spike, such as a motor hitting a hard stop, does not slip the clutch;
+    a sustained overload does, within a few ms."""
 
     @property
     def max_torque_nm(self) -> float:

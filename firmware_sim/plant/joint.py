@@ -131,6 +131,8 @@ class JointAxis:
         self._qmax = link.stop_max_rad
         self._t_max = params.clutch.max_torque_nm
         self._drag = params.clutch.slip_drag_nm
+        self._breakaway = params.clutch.breakaway_impulse_s * self._t_max
+        self._excess = 0.0
         self._overhaul = (
             gear.overhauling_factor * gear.forward_efficiency if isinstance(gear, WormGear) else 0.0
         )
@@ -219,8 +221,14 @@ class JointAxis:
             self.drive_velocity_rad_s = wd
             self.at_stop = stop
             self.coupling_torque_nm = coupling
-            if abs(coupling) > self._t_max:
-                clutch.release()
+            excess = abs(coupling) - self._t_max
+            if excess > 0.0:
+                self._excess += excess * dt
+                if self._excess >= self._breakaway:
+                    self._excess = 0.0
+                    clutch.release()
+            elif self._excess:
+                self._excess = 0.0
         else:
             self._step_slipping(dt, a_out, b_out, external_torque_nm)
         i = motor.step_current(dt, voltage_v, r, n * self.drive_velocity_rad_s, driven)

@@ -99,8 +99,12 @@ class FilmSensor:
         return p.range_n if f > p.range_n else f
 
     def voltage(self) -> float:
-        """Amplifier output in V, as the ADC sees it."""
-        return self.sensed_force() * self.params.volts_per_newton
+        """Amplifier output in V, as the ADC sees it (:meth:`sensed_force` × the amplifier gain)."""
+        f = (self.force_n + self.creep_n) * self.gain + self._noise.sample()
+        p = self.params
+        if f < p.threshold_n:
+            return 0.0
+        return (p.range_n if f > p.range_n else f) * p.volts_per_newton
 
 
 class Face(Enum):

@@ -89,7 +89,8 @@ def test_torque_above_t_max_releases_the_clutch_and_only_the_joint_moves(joint: 
     _run(p, 0.3)
     assert not ax.clutch.engaged
     assert ax.angle_rad == pytest.approx(HARD_STOP_RAD)  # ran free to the stop
-    assert abs(math.degrees(ax.drive_angle_rad)) < 1.0  # the drive side stayed
+    # The drive side stayed: the worm not at all; the back-drivable train only until breakaway.
+    assert abs(math.degrees(ax.drive_angle_rad)) < (15.0 if joint == 0 else 0.5)
 
 
 def test_clutch_reseats_whole_grooves_away_when_the_load_falls() -> None:

@@ -203,11 +203,11 @@ class JointCascade:
         else:
             if mode is ControlMode.POSITION:
                 pos = self.position
-                pos.set_output_limits(-vmax, vmax)
+                pos.out_min, pos.out_max = -vmax, vmax
                 v_ref = pos.update(self.target, angle)
             elif mode is ControlMode.FORCE:
                 f = self.force
-                f.set_output_limits(-vmax, vmax)
+                f.out_min, f.out_max = -vmax, vmax
                 v_ref = f.update(self.target, force)
             else:
                 v_ref = self.target
@@ -216,7 +216,7 @@ class JointCascade:
                 v_ref = 0.0
             self.velocity_ref = v_ref
             vel = self.velocity
-            vel.set_output_limits(-imax, imax)
+            vel.out_min, vel.out_max = -imax, imax
             i_ref = vel.update(v_ref, velocity)
         limited = False
         if i_ref > imax:
@@ -227,7 +227,7 @@ class JointCascade:
         self.current_ref = i_ref
         cur = self.current
         ff = (self.emf_v_per_rad_s * velocity + self.resistance_ohm * i_ref) / self.supply_v
-        cur.set_output_limits(-1.0 - ff, 1.0 - ff)
+        cur.out_min, cur.out_max = -1.0 - ff, 1.0 - ff
         duty = cur.update(i_ref, current) + ff
         self.duty = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
         return self.duty

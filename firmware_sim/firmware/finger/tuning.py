@@ -21,6 +21,8 @@ from firmware_sim.firmware.control import (
     PidGains,
 )
 
+COPPER_TEMPERATURE_COEFFICIENT = 0.00393
+"""1/K: the winding resistance the firmware assumes rises with its measured temperature."""
 SAMPLE_PERIOD_S = 1e-3
 """1 kHz sampling and control (spec §4)."""
 MOTOR_SUPPLY_V = 12.0
@@ -64,6 +66,13 @@ DATASHEETS = (
 checks)."""
 
 VELOCITY_BANDWIDTH_RAD_S = 40.0
+
+FACTORY_PWM_PERIOD = 5000
+"""PWM timer period in counts (vendor default)."""
+FACTORY_MAX_SPEED_DPS = 100.0
+"""Config speed ceiling (°/s): the most a LIMITS frame may set; the motors give about 110/85 °/s."""
+DEFAULT_SPEED_DPS = 70.0
+"""Speed limit in force after power-up (°/s): the spec's measured joint speed (hand-spec §1)."""
 
 
 def factory_gains(joint: int) -> CascadeGains:
