@@ -207,32 +207,37 @@ def _in_arc(x: Vec, start: Vec, end: Vec) -> Mask:
     return (sx * xy - sy * xx >= -ARC_EPS) & (xx * ey - xy * ex >= -ARC_EPS)
 
 
-def clipped_cones(c: Contacts, area: F64) -> tuple[Lines, Mask]:
-    """R as six half-planes: the friction cones after disposition H, and which R can be non-empty.
+def clipped_cones(c: Contacts, area: F64) -> tuple[NDArray[np.intp], Lines, Contacts]:
+    """R as six half-planes (the friction cones after disposition H) where R can be non-empty.
 
     Disposition H (seed eq. 5.9, read from its prose) clips the friction cone at each contact to
     the triangle's interior angle there; the three clipped cones intersect in R. ``area`` is the
-    signed triangle area (M,). The returned mask (M,) is False where some cone misses its interior
-    angle or the triangle is degenerate (then R is empty): a cheap necessary condition that lets
-    the later stages run on the survivors only.
+    signed triangle area (M,). R is empty where some cone misses its interior angle or the
+    triangle is degenerate; that cheap test runs first, on every candidate, and the lines are then
+    built for the survivors only. Returns their columns (k,), their lines (6, k) and their
+    contacts (3, k).
     """
     ux, uy = c.x[_NXT] - c.x, c.y[_NXT] - c.y
     wx, wy = c.x[_PRV] - c.x, c.y[_PRV] - c.y
     ccw = area > 0  # interior angle runs counter-clockwise from t_s to t_e
     tsx, tsy = np.where(ccw, ux, wx), np.where(ccw, uy, wy)
+    e1, e2, ts = (c.e1x, c.e1y), (c.e2x, c.e2y), (tsx, tsy)
     tex, tey = np.where(ccw, wx, ux), np.where(ccw, wy, uy)
-    e1, e2, ts, te = (c.e1x, c.e1y), (c.e2x, c.e2y), (tsx, tsy), (tex, tey)
-    e2_in, ts_in, e1_in = _in_arc(e2, ts, te), _in_arc(ts, e2, e1), _in_arc(e1, ts, te)
-    nonempty = (e2_in | ts_in).all(axis=0) & (np.abs(area) > AREA_EPS_MM2)
+    e2_in = _in_arc(e2, ts, (tex, tey))
+    nonempty = (e2_in | _in_arc(ts, e2, e1)).all(axis=0) & (np.abs(area) > AREA_EPS_MM2)
+    sel = np.flatnonzero(nonempty)
+    c = c.take(sel)
+    tsx, tsy, tex, tey, e2_in = (np.take(r, sel, axis=1) for r in (tsx, tsy, tex, tey, e2_in))
+    e1_in = _in_arc((c.e1x, c.e1y), (tsx, tsy), (tex, tey))
     lox, loy = np.where(e2_in, c.e2x, tsx), np.where(e2_in, c.e2y, tsy)
     hix, hiy = np.where(e1_in, c.e1x, tex), np.where(e1_in, c.e1y, tey)
     lo_n, hi_n = np.sqrt(lox * lox + loy * loy), np.sqrt(hix * hix + hiy * hiy)
-    m = c.x.shape[1]
+    m = len(sel)
     ax, ay = np.empty((6, m)), np.empty((6, m))
     ax[0::2], ay[0::2] = loy / lo_n, -(lox / lo_n)  # cross(lo, p − C) ≥ 0
     ax[1::2], ay[1::2] = -(hiy / hi_n), hix / hi_n  # cross(p − C, hi) ≥ 0
     px, py = np.repeat(c.x, 2, axis=0), np.repeat(c.y, 2, axis=0)
-    return Lines(ax, ay, ax * px + ay * py), nonempty
+    return sel, Lines(ax, ay, ax * px + ay * py), c
 
 
 _TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
@@ -514,8 +519,8 @@ def region_polygon(contacts: F64, normals: F64, mu: float) -> F64:
     ``contacts`` and ``normals`` are (3, 2); an empty R gives a (0, 2) array.
     """
     c = Contacts.from_arrays(contacts[None], normals[None], mu)
-    lines, nonempty = clipped_cones(c, signed_area(c))
-    if not nonempty[0]:
+    sel, lines, c = clipped_cones(c, signed_area(c))
+    if len(sel) == 0:
         return np.zeros((0, 2))
     sd = region_sides(lines, c.x, c.y)
     h = np.flatnonzero(sd.valid[:, 0])

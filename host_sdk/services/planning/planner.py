@@ -182,20 +182,18 @@ def evaluate_candidates(
         k = len(c.x[0])
         area = geometry.signed_area(c)
         a_c[lo : lo + k] = np.abs(area)
-        lines, keep = geometry.clipped_cones(c, area)
-        # Only candidates whose R can be non-empty go on to the vertex enumeration.
-        sel = np.flatnonzero(keep)
-        ls = lines.take(sel)
-        sd = geometry.region_sides(ls, np.take(c.x, sel, axis=1), np.take(c.y, sel, axis=1))
+        # Only candidates whose R can be non-empty go on to the sides of R.
+        sel, ls, cs = geometry.clipped_cones(c, area)
+        sd = geometry.region_sides(ls, cs.x, cs.y)
         region, gx, gy = geometry.area_centroid(ls, sd)
         inside = np.flatnonzero(region > geometry.AREA_EPS_MM2)
-        idx, ls, sd = sel[inside], ls.take(inside), sd.take(inside)
+        idx = sel[inside]
         if mode == "reproduction":
             fc[lo + idx] = True
             a_n[lo + idx] = region[inside]
-            r_n[lo + idx] = geometry.clearance(ls, gx[inside], gy[inside])
+            r_n[lo + idx] = geometry.clearance(ls, gx, gy)[inside]
             continue
-        radius = geometry.chebyshev_radius(ls, sd)[0]
+        radius = geometry.chebyshev_radius(ls.take(inside), sd.take(inside))[0]
         # An R with an interior point makes the grasp force-closed (the chapter's test is
         # sufficient, planner-notes.md): forces through a point of R, inside every cone, balance
         # any wrench. Where R holds a disc of radius > INTERIOR_SURE_MM that margin dwarfs the
