@@ -11,12 +11,17 @@ interior angle at its contact (the chapter's disposition H), which leaves six ha
 either a contact or the crossing of sides of two different cones.
 
 Layout (the reason this is fast). The kernels work on *rows × candidates* arrays: a short leading
-axis K (3 contacts, 6 lines, 12 crossings, 15 points, 20 line triples) and all candidates M along
-the last, contiguous axis, with x and y in separate arrays. Every arithmetic step is then one numpy
+axis K (3 contacts, 6 lines, 12 line pairs, ≤ 20 line triples) and the candidates M along the
+last, contiguous axis, with x and y in separate arrays. Every arithmetic step is then one numpy
 call over K·M contiguous float64 values — no strided ``[..., 0]`` views, no ``np.stack`` of
 components — and a loop over the K rows of a constraint costs a handful of calls, not one per
-candidate. Quantities that depend on the edge only (the normals and cone edges) are 6-row tables
-gathered by edge index; the contacts are a (edges × points) table gathered by contact index.
+candidate. Column subsets are taken with ``np.take(..., axis=1)``, which keeps rows contiguous
+(``a[:, idx]`` would return a Fortran-ordered copy and slow every later step). Quantities that
+depend on the edge only (normals, cone edges) are n-row tables gathered by edge index; the
+contacts are an (edges × points) table gathered by contact index.
+
+Work shrinks stage by stage: the cone-overlap test runs on every candidate, the sides of R on
+its survivors, the largest inscribed circle on the plans with an R, over that R's sides only.
 """
 
 from __future__ import annotations
@@ -142,13 +147,6 @@ def cone_edges(normals: F64, mu: float) -> tuple[F64, F64]:
     return _rotate(normals, alpha), _rotate(normals, -alpha)
 
 
-def triangle_area(contacts: F64) -> F64:
-    """Signed area (M,) of each contact triangle in mm² (A_c is its absolute value)."""
-    p0, p1, p2 = contacts[:, 0], contacts[:, 1], contacts[:, 2]
-    u, w = p1 - p0, p2 - p0
-    return 0.5 * (u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0])
-
-
 @dataclass(frozen=True)
 class Contacts:
     """Contacts and cone edges of M candidates in the rows × candidates layout, each (3, M)."""
@@ -192,7 +190,7 @@ class Contacts:
 
 
 def signed_area(c: Contacts) -> F64:
-    """Signed contact-triangle area (M,) in mm², the same arithmetic as :func:`triangle_area`."""
+    """Signed contact-triangle area (M,) in mm² (A_c is its absolute value)."""
     ux, uy = c.x[1] - c.x[0], c.y[1] - c.y[0]
     wx, wy = c.x[2] - c.x[0], c.y[2] - c.y[0]
     return 0.5 * (ux * wy - uy * wx)
@@ -240,7 +238,6 @@ def clipped_cones(c: Contacts, area: F64) -> tuple[NDArray[np.intp], Lines, Cont
     return sel, Lines(ax, ay, ax * px + ay * py), c
 
 
-_TRIPLES = np.array(list(itertools.combinations(range(6), 3)), dtype=np.intp)  # 20 line triples
 # The 12 pairs u < w of sides of different cones (sides of one cone meet at its apex).
 _PAIRS = np.array(
     [(u, w) for u, w in itertools.combinations(range(6), 2) if u // 2 != w // 2], dtype=np.intp
