@@ -53,7 +53,7 @@ class ControlMode(IntEnum):
     OFF = 255
 
 
-@dataclass
+@dataclass(slots=True)
 class JointLimits:
     """Run-time limits of one joint (SI). ``current_limit_a`` is the one in force (after
     derating)."""

@@ -138,39 +138,48 @@ class IntegralSeparatedPid:
     def update(self, setpoint: float, measurement: float) -> float:
         """One sample: returns the limited output."""
         g = self.gains
-        dt = self._dt
         e = setpoint - measurement
-        last = self._last_measurement
-        if last is None or g.kd == 0.0:
+        kd = g.kd
+        if kd == 0.0:
             d = 0.0
         else:
-            raw = -(measurement - last) / dt
-            self._d_state += (raw - self._d_state) * self._alpha_d
-            d = g.kd * self._d_state
+            last = self._last_measurement
+            if last is None:
+                d = 0.0
+            else:
+                raw = (last - measurement) / self._dt
+                self._d_state += (raw - self._d_state) * self._alpha_d
+                d = kd * self._d_state
         self._last_measurement = measurement
-        self._bias *= self._alpha_bias
+        u = g.kp * e + d
+        if self._bias:
+            self._bias *= self._alpha_bias
+            u += self._bias
         lo, hi = self.out_min, self.out_max
-        in_band = (not self.separation) or abs(e) < g.integral_band
+        ki = g.ki
+        in_band = (not self.separation) or -g.integral_band < e < g.integral_band
         self.in_band = in_band
-        u_pd = g.kp * e + d + self._bias
-        if in_band and g.ki > 0.0:
-            i_term = g.ki * self._integral
-            u_try = u_pd + i_term
+        if in_band and ki > 0.0:
+            integral = self._integral
+            u_try = u + ki * integral
             # Conditional integration: accumulate unless saturated and pushed further out.
             if not ((u_try >= hi and e > 0.0) or (u_try <= lo and e < 0.0)):
-                self._integral += e * dt
-                i_max = (hi - lo) / g.ki if math.isfinite(hi - lo) else math.inf
-                if self._integral > i_max:
-                    self._integral = i_max
-                elif self._integral < -i_max:
-                    self._integral = -i_max
-            u = u_pd + g.ki * self._integral
-        else:
-            u = u_pd
+                integral += e * self._dt
+                span = hi - lo
+                if span < 1e300:  # clamp the integral to the output range
+                    i_max = span / ki
+                    if integral > i_max:
+                        integral = i_max
+                    elif integral < -i_max:
+                        integral = -i_max
+                self._integral = integral
+            u += ki * integral
         if u > hi:
-            u, self.saturated = hi, True
+            u = hi
+            self.saturated = True
         elif u < lo:
-            u, self.saturated = lo, True
+            u = lo
+            self.saturated = True
         else:
             self.saturated = False
         self.output = u

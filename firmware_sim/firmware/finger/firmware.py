@@ -124,7 +124,7 @@ def _iir_alpha(samples: int) -> float:
     return 1.0 if samples <= 1 else 2.0 / (samples + 1.0)
 
 
-@dataclass
+@dataclass(slots=True)
 class JointRuntime:
     """Everything the firmware keeps per joint while running (SI)."""
 
