@@ -7,8 +7,7 @@ firmware. At the python-can boundary it converts to and from :class:`can.Message
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 if TYPE_CHECKING:
     import can
@@ -25,9 +24,16 @@ class FrameError(ValueError):
     """A CAN frame that classical CAN cannot carry (id out of range, too much data, …)."""
 
 
-@dataclass(frozen=True, slots=True)
-class CanFrame:
-    """One classical CAN 2.0 frame (data or remote).
+class _CanFrameFields(NamedTuple):
+    arbitration_id: int
+    data: bytes
+    is_extended: bool
+    is_remote: bool
+    dlc: int | None
+
+
+class CanFrame(_CanFrameFields):
+    """One classical CAN 2.0 frame (data or remote); immutable and hashable.
 
     :param arbitration_id: 11-bit (standard) or 29-bit (extended) identifier.
     :param data: 0–8 data bytes (empty for a remote frame).
@@ -35,35 +41,46 @@ class CanFrame:
     :param is_remote: True for a remote (RTR) frame; it carries no data.
     :param dlc: the 4-bit DLC on the wire. None (the default) means ``len(data)`` for a data
         frame and 0 for a remote frame; a remote frame may request 0–8 bytes; values 9–15 are
-        legal on the wire and still mean 8 data bytes.
+        legal on the wire and still mean 8 data bytes. A value equal to the default is stored as
+        None, so equal frames compare equal.
     :raises FrameError: for a frame classical CAN cannot carry.
+
+    (A named tuple rather than a frozen dataclass: a frame is built several times per bus frame
+    — chip, drivers, medium — and tuple construction is about three times cheaper.)
     """
 
-    arbitration_id: int
-    data: bytes = b""
-    is_extended: bool = False
-    is_remote: bool = False
-    dlc: int | None = None
+    __slots__ = ()
 
-    def __post_init__(self) -> None:
-        limit = EFF_MAX_ID if self.is_extended else SFF_MAX_ID
-        if not 0 <= self.arbitration_id <= limit:
-            kind = "extended" if self.is_extended else "standard"
-            raise FrameError(
-                f"{kind} CAN id 0x{self.arbitration_id:X} is out of range 0..0x{limit:X}"
-            )
-        if type(self.data) is not bytes:
-            object.__setattr__(self, "data", bytes(self.data))
-        n = len(self.data)
+    def __new__(
+        cls,
+        arbitration_id: int,
+        data: bytes = b"",
+        is_extended: bool = False,
+        is_remote: bool = False,
+        dlc: int | None = None,
+    ) -> CanFrame:
+        limit = EFF_MAX_ID if is_extended else SFF_MAX_ID
+        if not 0 <= arbitration_id <= limit:
+            kind = "extended" if is_extended else "standard"
+            raise FrameError(f"{kind} CAN id 0x{arbitration_id:X} is out of range 0..0x{limit:X}")
+        if type(data) is not bytes:
+            data = bytes(data)
+        n = len(data)
         if n > MAX_DATA:
             raise FrameError(f"classical CAN carries at most 8 data bytes, got {n}")
-        if self.is_remote and n:
+        if dlc is not None:
+            if not 0 <= dlc <= 15:
+                raise FrameError(f"DLC must be 0..15, got {dlc}")
+            if is_remote:
+                if dlc == 0:
+                    dlc = None
+            elif min(dlc, MAX_DATA) != n:
+                raise FrameError(f"DLC {dlc} does not match {n} data bytes")
+            elif dlc == n:
+                dlc = None
+        if is_remote and n:
             raise FrameError("a remote frame carries no data bytes")
-        if self.dlc is not None:
-            if not 0 <= self.dlc <= 15:
-                raise FrameError(f"DLC must be 0..15, got {self.dlc}")
-            if not self.is_remote and min(self.dlc, MAX_DATA) != n:
-                raise FrameError(f"DLC {self.dlc} does not match {n} data bytes")
+        return tuple.__new__(cls, (arbitration_id, data, bool(is_extended), bool(is_remote), dlc))
 
     @property
     def wire_dlc(self) -> int:

@@ -49,7 +49,11 @@ class CanLink(Protocol):
     """What a controller may ask of the bus it is attached to."""
 
     def request(self) -> None:
-        """The controller has a new pending transmission, or its mode or bit rate changed."""
+        """The controller has a new pending transmission, or its mode or bit rate changed.
+
+        A controller must call this after *every* change of :meth:`CanController.can_mode` or
+        :meth:`CanController.can_bit_time_ns`: the medium reads both only then.
+        """
 
 
 class CanController(Protocol):
@@ -79,6 +83,10 @@ class CanController(Protocol):
 
     def can_tx_outcome(self, outcome: TxOutcome) -> None:
         """The end of the attempt started by the last :meth:`can_next_frame`."""
+        ...
+
+    def can_tx_pending(self) -> bool:
+        """True while the controller has a frame waiting to be sent (asked after each attempt)."""
         ...
 
     def can_frame_seen(self, frame: CanFrame) -> None:

@@ -12,6 +12,7 @@ Sequences follow the Linux ``mcp251x`` and Zephyr drivers (reference §2, §5):
   read-back of the CNF registers to prove the chip took them;
 * send: LOAD TX BUFFER (header + used data bytes), BIT MODIFY of TXP when it changes, then RTS as a
   separate, short instruction (silicon errata DS80179G);
+* TX completion: READ STATUS when the driver needs a free buffer (TX interrupts are optional);
 * service (the ISR): READ CANINTF + EFLG in one two-byte READ, READ RX BUFFER per full buffer (which
   clears its RXnIF), one BIT MODIFY clearing the other handled flags; repeated until INT is
   released.
@@ -74,9 +75,13 @@ _RXB0_BUKT = 0x04
 _CNF2_BTLMODE, _CNF2_SAM = 0x80, 0x40
 _STATUS_TXREQ = (0x04, 0x10, 0x40)
 
-_ENABLED_INTERRUPTS = (
-    _INT_RX0 | _INT_RX1 | _INT_TX[0] | _INT_TX[1] | _INT_TX[2] | _INT_ERR | _INT_MERR
-)
+_READ_CANINTF_EFLG = bytes((_READ, _CANINTF, 0, 0))
+_READ_RX_FRAMES = (bytes((_READ_RX[0],)) + bytes(13), bytes((_READ_RX[1],)) + bytes(13))
+_RTS_BYTES = tuple(bytes((op,)) for op in _RTS)
+
+_RX_ERROR_INTERRUPTS = _INT_RX0 | _INT_RX1 | _INT_ERR | _INT_MERR
+_INT_TX_ANY = _INT_TX[0] | _INT_TX[1] | _INT_TX[2]
+
 _MAX_SERVICE_ROUNDS = 8
 _MODE_POLLS = 4
 
@@ -353,6 +358,8 @@ class Mcp2515Driver:
         self.stats = DriverStatistics()
         self.bit_timing: BitTimingConfig | None = None
         self.last_status = ControllerStatus(0, 0, 0)
+        self._serviced = _RX_ERROR_INTERRUPTS | _INT_WAK
+        self._cleared = _INT_ERR | _INT_MERR | _INT_WAK
 
     # ---- SPI primitives ---------------------------------------------------------------------
 
@@ -403,6 +410,7 @@ class Mcp2515Driver:
         sample_point: float = 0.75,
         triple_sample: bool = False,
         cnf: tuple[int, int, int] | None = None,
+        tx_interrupts: bool = False,
     ) -> BitTimingConfig:
         """Reset the chip and set it up: bit timing, filters, interrupts, then ``mode``.
 
@@ -415,6 +423,10 @@ class Mcp2515Driver:
         :param rollover: let a frame for a full RXB0 go to RXB1 (BUKT).
         :param one_shot: attempt each frame once (CANCTRL.OSM).
         :param cnf: explicit (CNF1, CNF2, CNF3), e.g. from a vendor table.
+        :param tx_interrupts: raise INT when a frame has been sent (TXnIE). Off by default: the
+            driver learns that a buffer is free again from READ STATUS when it needs one, which
+            saves an interrupt and two SPI transactions per frame; turn it on to count
+            ``stats.tx_done`` as frames leave.
         :returns: the bit timing written.
         :raises BitTimingError: for an impossible bit rate.
         :raises ChipNotResponding: when the chip does not take the configuration.
@@ -433,7 +445,10 @@ class Mcp2515Driver:
             raise ValueError(f"the MCP2515 has two acceptance masks, got {len(masks)}")
 
         self.reset()
-        self._write(_CNF3, bytes((timing.cnf3, timing.cnf2, timing.cnf1, _ENABLED_INTERRUPTS)))
+        enabled = _RX_ERROR_INTERRUPTS | (_INT_TX_ANY if tx_interrupts else 0)
+        self._write(_CNF3, bytes((timing.cnf3, timing.cnf2, timing.cnf1, enabled)))
+        self._serviced = enabled | _INT_WAK
+        self._cleared = enabled & ~(_INT_RX0 | _INT_RX1) | _INT_WAK
         rxb0 = _RXB0_BUKT if rollover else 0
         rxb1 = 0
         if filters:
@@ -522,7 +537,7 @@ class Mcp2515Driver:
         if self._txp[n] != priority:
             self._modify(_TXBCTRL[n], 0x03, priority)
             self._txp[n] = priority
-        spi.transfer(bytes((_RTS[n],)))
+        spi.transfer(_RTS_BYTES[n])
         self._busy[n] = True
         self.stats.tx_queued += 1
         if log.isEnabledFor(FRAME_LOG_LEVEL):
@@ -543,9 +558,11 @@ class Mcp2515Driver:
 
     def _refresh_tx_state(self) -> None:
         status = self.read_status()
+        busy = self._busy
         for n in range(3):
-            if not status & _STATUS_TXREQ[n]:
-                self._busy[n] = False
+            if busy[n] and not status & _STATUS_TXREQ[n]:
+                busy[n] = False
+                self.stats.tx_done += 1
 
     def tx_pending(self) -> int:
         """Number of TX buffers still waiting to be sent (READ STATUS)."""
@@ -592,11 +609,11 @@ class Mcp2515Driver:
         return len(self._rx)
 
     def _fetch(self, n: int) -> None:
-        raw = self._spi.transfer(bytes((_READ_RX[n],)) + bytes(13))[1:]
+        raw = self._spi.transfer(_READ_RX_FRAMES[n])
         try:
-            frame = decode_rx_buffer(raw)
+            frame = decode_rx_buffer(raw[1:])
         except ValueError as exc:  # cannot happen with a sane chip; never crash the board
-            log.warning("%s: undecodable RX buffer %s: %s", self.name, raw.hex(), exc)
+            log.warning("%s: undecodable RX buffer %s: %s", self.name, raw[1:].hex(), exc)
             return
         self.stats.rx_frames += 1
         if log.isEnabledFor(FRAME_LOG_LEVEL):
@@ -605,10 +622,11 @@ class Mcp2515Driver:
             for listener in self._frame_listeners:
                 listener(frame)
             return
-        if len(self._rx) >= self._rx_limit:
-            self._rx.popleft()
+        rx = self._rx
+        if len(rx) >= self._rx_limit:
+            rx.popleft()
             self.stats.rx_queue_overflows += 1
-        self._rx.append(frame)
+        rx.append(frame)
 
     # ---- interrupt service routine ----------------------------------------------------------
 
@@ -620,29 +638,33 @@ class Mcp2515Driver:
         repeating until INT is released.
         """
         spi = self._spi
-        self.stats.interrupts_serviced += 1
+        stats = self.stats
+        stats.interrupts_serviced += 1
+        int_pin = self._int_pin
         for _ in range(_MAX_SERVICE_ROUNDS):
-            flags = spi.transfer(bytes((_READ, _CANINTF, 0, 0)))
-            intf, eflg = flags[2], flags[3]
-            if not intf & (_ENABLED_INTERRUPTS | _INT_WAK):
+            flags = spi.transfer(_READ_CANINTF_EFLG)
+            intf = flags[2]
+            if not intf & self._serviced:
                 return
             if intf & _INT_RX0:
                 self._fetch(0)
             if intf & _INT_RX1:
                 self._fetch(1)
-            clear = intf & (_INT_TX[0] | _INT_TX[1] | _INT_TX[2] | _INT_ERR | _INT_MERR | _INT_WAK)
-            for n in range(3):
-                if intf & _INT_TX[n]:
-                    self._busy[n] = False
-                    self.stats.tx_done += 1
-            if intf & _INT_MERR:
-                self.stats.bus_errors += 1
-            if intf & _INT_ERR:
-                self.stats.error_interrupts += 1
-                self._on_error_interrupt(eflg)
+            clear = intf & self._cleared
             if clear:
-                self._modify(_CANINTF, clear, 0)
-            if self._int_pin is not None and not self._int_pin():
+                if intf & _INT_TX_ANY:
+                    busy = self._busy
+                    for n in range(3):
+                        if intf & _INT_TX[n]:
+                            busy[n] = False
+                            stats.tx_done += 1
+                if intf & _INT_MERR:
+                    stats.bus_errors += 1
+                if intf & _INT_ERR:
+                    stats.error_interrupts += 1
+                    self._on_error_interrupt(flags[3])
+                spi.transfer(bytes((_BIT_MODIFY, _CANINTF, clear, 0)))
+            if int_pin is not None and not int_pin():
                 return
         log.warning(
             "%s: INT still asserted after %d service rounds", self.name, _MAX_SERVICE_ROUNDS

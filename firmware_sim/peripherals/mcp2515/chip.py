@@ -72,6 +72,9 @@ loop cannot flood a DEBUG log."""
 HIGH_Z = 0xFF
 """What the model returns for bytes clocked while SO is high-impedance (instruction, address)."""
 
+_HZ1 = bytes([HIGH_Z])
+_HZ2 = bytes([HIGH_Z, HIGH_Z])
+
 OSC_STARTUP_CYCLES = 128
 """Oscillator start-up timer: OSC1 cycles before the chip runs after a wake-up (DS §8.1)."""
 
@@ -85,20 +88,66 @@ _WMASK = bytes(spec.write_mask for spec in REGISTERS)
 _CONFIG_ONLY = bytes(1 if spec.config_only else 0 for spec in REGISTERS)
 _BIT_MODIFIABLE = bytes(1 if spec.bit_modify else 0 for spec in REGISTERS)
 
-_TX_FLAGS = (Int.TX0, Int.TX1, Int.TX2)
-_RX_FLAGS = (Int.RX0, Int.RX1)
+# Plain-int copies of the register map's enum members: IntFlag arithmetic is slow in a hot path.
+_CC_ABAT = int(CanCtrl.ABAT)
+_CC_CLKEN = int(CanCtrl.CLKEN)
+_CC_OSM = int(CanCtrl.OSM)
+_E_EWARN = int(Eflg.EWARN)
+_E_RX0OVR = int(Eflg.RX0OVR)
+_E_RX1OVR = int(Eflg.RX1OVR)
+_E_RXEP = int(Eflg.RXEP)
+_E_RXWAR = int(Eflg.RXWAR)
+_E_TXBO = int(Eflg.TXBO)
+_E_TXEP = int(Eflg.TXEP)
+_E_TXWAR = int(Eflg.TXWAR)
+_I_ERR = int(Int.ERR)
+_I_MERR = int(Int.MERR)
+_I_RX0 = int(Int.RX0)
+_I_RX1 = int(Int.RX1)
+_I_TX0 = int(Int.TX0)
+_I_TX1 = int(Int.TX1)
+_I_TX2 = int(Int.TX2)
+_I_WAK = int(Int.WAK)
+_R_BFPCTRL = int(Reg.BFPCTRL)
+_R_CANCTRL = int(Reg.CANCTRL)
+_R_CANINTE = int(Reg.CANINTE)
+_R_CANINTF = int(Reg.CANINTF)
+_R_CANSTAT = int(Reg.CANSTAT)
+_R_CNF1 = int(Reg.CNF1)
+_R_CNF2 = int(Reg.CNF2)
+_R_CNF3 = int(Reg.CNF3)
+_R_EFLG = int(Reg.EFLG)
+_R_REC = int(Reg.REC)
+_R_RXB0CTRL = int(Reg.RXB0CTRL)
+_R_RXB1CTRL = int(Reg.RXB1CTRL)
+_R_TEC = int(Reg.TEC)
+_R_TXB0CTRL = int(Reg.TXB0CTRL)
+_R_TXB1CTRL = int(Reg.TXB1CTRL)
+_R_TXB2CTRL = int(Reg.TXB2CTRL)
+_R_TXRTSCTRL = int(Reg.TXRTSCTRL)
+_RX_BUKT = int(RxCtrl.BUKT)
+_RX_BUKT1 = int(RxCtrl.BUKT1)
+_RX_FILHIT0 = int(RxCtrl.FILHIT0)
+_RX_RXRTR = int(RxCtrl.RXRTR)
+_TX_ABTF = int(TxCtrl.ABTF)
+_TX_MLOA = int(TxCtrl.MLOA)
+_TX_TXERR = int(TxCtrl.TXERR)
+_TX_TXREQ = int(TxCtrl.TXREQ)
+
+_TX_FLAGS = (_I_TX0, _I_TX1, _I_TX2)
+_RX_FLAGS = (_I_RX0, _I_RX1)
 
 
 def _icod_table() -> bytes:
     # Lowest code = highest priority: ERR(1) WAK(2) TX0(3) TX1(4) TX2(5) RX0(6) RX1(7); MERR none.
     order = (
-        (Int.ERR, 1),
-        (Int.WAK, 2),
-        (Int.TX0, 3),
-        (Int.TX1, 4),
-        (Int.TX2, 5),
-        (Int.RX0, 6),
-        (Int.RX1, 7),
+        (_I_ERR, 1),
+        (_I_WAK, 2),
+        (_I_TX0, 3),
+        (_I_TX1, 4),
+        (_I_TX2, 5),
+        (_I_RX0, 6),
+        (_I_RX1, 7),
     )
     out = bytearray(256)
     for v in range(256):
@@ -143,7 +192,7 @@ class Mcp2515:
         self._r = bytearray(128)
         self._confinement = FaultConfinement(self._on_error_counters)
         self._link: CanLink | None = None
-        self._int_listeners: list[IntListener] = []
+        self._int_listeners: tuple[IntListener, ...] = ()
         self._int = False
         self._int_notified = False
         self._warned: set[str] = set()
@@ -151,6 +200,8 @@ class Mcp2515:
         self._in_spi = False
         self.spi_transfers = 0
         """Number of chip-select frames seen (for tests and figures)."""
+        self.trace_spi = False
+        """Log every SPI transaction at :data:`FRAME_LOG_LEVEL` (off by default: ten a frame)."""
         self._init_state()
         self.reset()
 
@@ -180,8 +231,12 @@ class Mcp2515:
         Never called in the middle of an SPI transfer: a change caused by an instruction is
         reported after chip select rises, so a listener may issue SPI transfers itself (an ISR).
         """
-        self._int_listeners.append(listener)
-        return lambda: self._int_listeners.remove(listener)
+        self._int_listeners = (*self._int_listeners, listener)
+
+        def unsubscribe() -> None:
+            self._int_listeners = tuple(x for x in self._int_listeners if x is not listener)
+
+        return unsubscribe
 
     @property
     def mode(self) -> Mode:
@@ -198,7 +253,7 @@ class Mcp2515:
         """The bit timing CNF1–CNF3 give with this chip's oscillator."""
         r = self._r
         return Mcp2515BitTiming.from_registers(
-            r[Reg.CNF1], r[Reg.CNF2], r[Reg.CNF3], self.oscillator_hz
+            r[_R_CNF1], r[_R_CNF2], r[_R_CNF3], self.oscillator_hz
         )
 
     def peek(self, address: int) -> int:
@@ -206,7 +261,11 @@ class Mcp2515:
 
         Firmware must use :meth:`transfer`; the driver never calls this.
         """
-        return self._r[address & 0x7F]
+        address &= 0x7F
+        low = address & 0x0F
+        if low >= 0x0E:  # CANSTAT / CANCTRL and their mirrors: one physical register each
+            return self._r[low]
+        return self._r[address]
 
     def set_txrts_pin(self, n: int, high: bool) -> None:
         """Drive the TXnRTS input (n = 0..2). In RTS mode (TXRTSCTRL.BnRTSM) a falling edge
@@ -214,24 +273,24 @@ class Mcp2515:
         old = self._txrts_pins[n]
         self._txrts_pins[n] = high
         self._refresh_txrts()
-        if old and not high and self._r[Reg.TXRTSCTRL] & (1 << n):
+        if old and not high and self._r[_R_TXRTSCTRL] & (1 << n):
             self._request_tx_mask(1 << n)
         self._flush_int()
 
     def rxbf_pin(self, n: int) -> bool | None:
         """Level of the RXnBF output (n = 0, 1): None while high-impedance (BnBFE = 0)."""
-        bfp = self._r[Reg.BFPCTRL]
+        bfp = self._r[_R_BFPCTRL]
         if not bfp & (0x04 << n):
             return None
         if bfp & (0x01 << n):  # buffer-full interrupt: low while RXBn holds a message
-            return not self._r[Reg.CANINTF] & (Int.RX0 << n)
+            return not self._r[_R_CANINTF] & (_I_RX0 << n)
         return bool(bfp & (0x10 << n))
 
     @property
     def clkout_hz(self) -> float | None:
         """CLKOUT frequency, or None when disabled or used as the SOF output (not modelled)."""
-        ctrl = self._r[Reg.CANCTRL]
-        if not ctrl & CanCtrl.CLKEN or self._r[Reg.CNF3] & 0x80:
+        ctrl = self._r[_R_CANCTRL]
+        if not ctrl & _CC_CLKEN or self._r[_R_CNF3] & 0x80:
             return None
         return self.oscillator_hz / (1 << (ctrl & 0x03))
 
@@ -280,17 +339,17 @@ class Mcp2515:
             if op == 0x03:  # READ
                 if n < 2:
                     return bytes([HIGH_Z])
-                return bytes([HIGH_Z, HIGH_Z]) + self._read_block(data[1], n - 2)
+                return _HZ2 + self._read_block(data[1], n - 2)
             if op == 0x02:  # WRITE
                 if n >= 3:
                     self._write_block(self._checked_address(data[1]), data, 2)
-                return bytes([HIGH_Z]) * n
+                return _HZ1 * n
             if (op & 0xF9) == 0x90:  # READ RX BUFFER 1001 0nm0
                 buf = (op >> 2) & 1
                 start = RX_BASES[buf] + (D0 if op & 0x02 else SIDH)
-                out = bytes([HIGH_Z]) + self._read_block(start, n - 1)
+                out = _HZ1 + self._read_block(start, n - 1)
                 # chip select rises: the addressed buffer's RXnIF clears (DS Table 12-1)
-                self._r[Reg.CANINTF] &= ~_RX_FLAGS[buf] & 0xFF
+                self._r[_R_CANINTF] &= ~_RX_FLAGS[buf] & 0xFF
                 self._update_int()
                 return out
             if (op & 0xF8) == 0x40:  # LOAD TX BUFFER 0100 0abc
@@ -299,10 +358,10 @@ class Mcp2515:
                     self._warn_once(
                         f"load{sel}", "LOAD TX BUFFER opcode 0x%02X is undefined; ignored", op
                     )
-                    return bytes([HIGH_Z]) * n
+                    return _HZ1 * n
                 buf = sel >> 1
                 base = TX_BASES[buf]
-                if self._r[base] & TxCtrl.TXREQ:
+                if self._r[base] & _TX_TXREQ:
                     self._warn_once(
                         f"pending{buf}",
                         "TXB%d loaded while TXREQ is set (the data sheet says to load only idle "
@@ -310,13 +369,13 @@ class Mcp2515:
                         buf,
                     )
                 self._write_block(base + (D0 if sel & 1 else SIDH), data, 1)
-                return bytes([HIGH_Z]) * n
+                return _HZ1 * n
             if (op & 0xF8) == 0x80:  # RTS 1000 0nnn
                 if op & 0x07:
                     self._request_tx_mask(op & 0x07)
                 else:
                     self._warn_once("rts0", "RTS with no buffer selected (0x80); ignored")
-                return bytes([HIGH_Z]) * n
+                return _HZ1 * n
             if op == 0xA0:  # READ STATUS
                 return bytes([HIGH_Z]) + bytes([self._read_status()]) * (n - 1)
             if op == 0xB0:  # RX STATUS
@@ -328,18 +387,19 @@ class Mcp2515:
                         self._warn_once(
                             "bm-extra", "BIT MODIFY with %d extra bytes; ignored", n - 4
                         )
-                return bytes([HIGH_Z]) * n
+                return _HZ1 * n
             if op == 0xC0:  # RESET
                 self._in_spi = False
                 self.reset()
-                return bytes([HIGH_Z]) * n
+                return _HZ1 * n
             self._warn_once(f"op{op:02X}", "unknown SPI instruction 0x%02X; ignored", op)
-            return bytes([HIGH_Z]) * n
+            return _HZ1 * n
         finally:
             self._in_spi = False
-            if log.isEnabledFor(FRAME_LOG_LEVEL):
+            if self.trace_spi and log.isEnabledFor(FRAME_LOG_LEVEL):
                 log.log(FRAME_LOG_LEVEL, "%s SPI %s", self.name, data.hex())
-            self._flush_int()
+            if self._int is not self._int_notified:
+                self._flush_int()
 
     def _checked_address(self, addr: int) -> int:
         if addr > 0x7F:
@@ -351,18 +411,20 @@ class Mcp2515:
         return addr & 0x7F
 
     def _read_block(self, addr: int, count: int) -> bytes:
-        addr = self._checked_address(addr)
+        if addr > 0x7F:
+            addr = self._checked_address(addr)
         end = addr + count
         r = self._r
-        if end <= 0x80:
-            return bytes(r[addr:end])
-        self._warn_once("wrap", "sequential access ran past 0x7F; the pointer wraps to 0x00")
-        out = bytearray()
-        while count:
-            take = min(count, 0x80 - addr)
-            out += r[addr : addr + take]
-            count -= take
-            addr = 0
+        if end <= 0x80 and (addr & 0x0F) + count <= 0x0E:
+            return bytes(r[addr:end])  # the common case: no CANSTAT/CANCTRL mirror in range
+        if end > 0x80:
+            self._warn_once("wrap", "sequential access ran past 0x7F; the pointer wraps to 0x00")
+        out = bytearray(count)
+        canstat, canctrl = r[_R_CANSTAT], r[_R_CANCTRL]
+        for i in range(count):
+            a = (addr + i) & 0x7F
+            low = a & 0x0F
+            out[i] = canstat if low == 0x0E else canctrl if low == 0x0F else r[a]
         return bytes(out)
 
     def _write_block(self, addr: int, data: bytes, start: int) -> None:
@@ -415,31 +477,31 @@ class Mcp2515:
             r[addr] = new
             self._filters = None
             self._masks = None
-        elif addr in (Reg.CNF1, Reg.CNF2, Reg.CNF3):
+        elif addr in (_R_CNF1, _R_CNF2, _R_CNF3):
             r[addr] = new
             self._bit_time_ns = None
-        elif addr == Reg.CANINTE:
+        elif addr == _R_CANINTE:
             r[addr] = new
             self._update_int()
-        elif addr == Reg.CANINTF:
+        elif addr == _R_CANINTF:
             rising = new & ~r[addr]
             r[addr] = new
-            if rising & Int.WAK and self._mode is Mode.SLEEP:
+            if rising & _I_WAK and self._mode is Mode.SLEEP:
                 self._schedule_wake()  # the MCU may wake the chip by setting WAKIF (Linux hw_wake)
             self._update_int()
-        elif addr == Reg.EFLG:
+        elif addr == _R_EFLG:
             r[addr] = new
-        elif addr in (Reg.TXB0CTRL, Reg.TXB1CTRL, Reg.TXB2CTRL):
+        elif addr in (_R_TXB0CTRL, _R_TXB1CTRL, _R_TXB2CTRL):
             self._write_txbctrl((addr >> 4) - 3, new)
-        elif addr == Reg.RXB0CTRL:
-            r[addr] = new & ~RxCtrl.BUKT1 | (RxCtrl.BUKT1 if new & RxCtrl.BUKT else 0)
+        elif addr == _R_RXB0CTRL:
+            r[addr] = new & ~_RX_BUKT1 | (_RX_BUKT1 if new & _RX_BUKT else 0)
             self._check_rxm(new)
-        elif addr == Reg.RXB1CTRL:
+        elif addr == _R_RXB1CTRL:
             r[addr] = new
             self._check_rxm(new)
-        elif addr == Reg.BFPCTRL:
+        elif addr == _R_BFPCTRL:
             r[addr] = new
-        elif addr == Reg.TXRTSCTRL:
+        elif addr == _R_TXRTSCTRL:
             r[addr] = new
             self._refresh_txrts()
         else:  # pragma: no cover - every hooked register is handled above
@@ -459,53 +521,49 @@ class Mcp2515:
 
     def _read_status(self) -> int:
         r = self._r
-        intf = r[Reg.CANINTF]
+        intf = r[_R_CANINTF]
         return (
-            (intf & Int.RX0)
-            | (intf & Int.RX1)
-            | (0x04 if r[Reg.TXB0CTRL] & TxCtrl.TXREQ else 0)
-            | (0x08 if intf & Int.TX0 else 0)
-            | (0x10 if r[Reg.TXB1CTRL] & TxCtrl.TXREQ else 0)
-            | (0x20 if intf & Int.TX1 else 0)
-            | (0x40 if r[Reg.TXB2CTRL] & TxCtrl.TXREQ else 0)
-            | (0x80 if intf & Int.TX2 else 0)
+            (intf & _I_RX0)
+            | (intf & _I_RX1)
+            | (0x04 if r[_R_TXB0CTRL] & _TX_TXREQ else 0)
+            | (0x08 if intf & _I_TX0 else 0)
+            | (0x10 if r[_R_TXB1CTRL] & _TX_TXREQ else 0)
+            | (0x20 if intf & _I_TX1 else 0)
+            | (0x40 if r[_R_TXB2CTRL] & _TX_TXREQ else 0)
+            | (0x80 if intf & _I_TX2 else 0)
         )
 
     def _rx_status(self) -> int:
         r = self._r
-        intf = r[Reg.CANINTF]
-        full0, full1 = intf & Int.RX0, intf & Int.RX1
+        intf = r[_R_CANINTF]
+        full0, full1 = intf & _I_RX0, intf & _I_RX1
         out = (0x40 if full0 else 0) | (0x80 if full1 else 0)
         if not (full0 or full1):
             return out
         base = RX_BASES[0] if full0 else RX_BASES[1]
         ext = r[base + SIDL] & SIDL_EXIDE
-        rtr = r[base] & RxCtrl.RXRTR
+        rtr = r[base] & _RX_RXRTR
         out |= (0x10 if ext else 0) | (0x08 if rtr else 0)
         if full0:
-            out |= r[Reg.RXB0CTRL] & RxCtrl.FILHIT0
+            out |= r[_R_RXB0CTRL] & _RX_FILHIT0
         else:
-            hit = r[Reg.RXB1CTRL] & 0x07
+            hit = r[_R_RXB1CTRL] & 0x07
             out |= hit + 6 if hit < 2 else hit  # 110 / 111: RXF0 / RXF1 rolled over into RXB1
         return out
 
     # ==== control registers ===================================================================
 
     def _set_canctrl(self, value: int) -> None:
-        r = self._r
-        for high in range(0, 0x80, 0x10):
-            r[high | 0x0F] = value
+        self._r[_R_CANCTRL] = value  # the mirrors at 0x1F…0x7F are filled in by _read_block
 
     def _set_opmod(self, mode: Mode) -> None:
         r = self._r
-        canstat = (mode << 5) | (r[Reg.CANSTAT] & 0x0E)
-        for high in range(0, 0x80, 0x10):
-            r[high | 0x0E] = canstat
+        r[_R_CANSTAT] = (mode << 5) | (r[_R_CANSTAT] & 0x0E)
 
     def _write_canctrl(self, new: int) -> None:
-        old = self._r[Reg.CANCTRL]
+        old = self._r[_R_CANCTRL]
         self._set_canctrl(new)
-        if new & CanCtrl.ABAT and not old & CanCtrl.ABAT:
+        if new & _CC_ABAT and not old & _CC_ABAT:
             self._abort_all()
         reqop = new >> 5
         if reqop != old >> 5 or reqop != self._mode:
@@ -554,13 +612,13 @@ class Mcp2515:
     def _write_txbctrl(self, n: int, new: int) -> None:
         addr = TX_BASES[n]
         old = self._r[addr]
-        if new & TxCtrl.TXREQ and not old & TxCtrl.TXREQ:
+        if new & _TX_TXREQ and not old & _TX_TXREQ:
             # setting TXREQ clears ABTF, MLOA and TXERR (reference §5.1)
-            self._r[addr] = new & ~(TxCtrl.ABTF | TxCtrl.MLOA | TxCtrl.TXERR)
+            self._r[addr] = new & ~(_TX_ABTF | _TX_MLOA | _TX_TXERR)
             self._tx_requested(n)
             return
         self._r[addr] = new  # bits 6:4 are read-only: ``new`` carries them over
-        if old & TxCtrl.TXREQ and not new & TxCtrl.TXREQ and self._in_flight == n:
+        if old & _TX_TXREQ and not new & _TX_TXREQ and self._in_flight == n:
             self._abort_in_flight = True  # the frame on the wire finishes; a failure is not retried
 
     def _request_tx_mask(self, mask: int) -> None:
@@ -568,16 +626,16 @@ class Mcp2515:
         for n in range(3):
             if mask & (1 << n):
                 addr = TX_BASES[n]
-                if not r[addr] & TxCtrl.TXREQ:
-                    r[addr] = (r[addr] & ~(TxCtrl.ABTF | TxCtrl.MLOA | TxCtrl.TXERR)) | TxCtrl.TXREQ
+                if not r[addr] & _TX_TXREQ:
+                    r[addr] = (r[addr] & ~(_TX_ABTF | _TX_MLOA | _TX_TXERR)) | _TX_TXREQ
                     self._tx_requested(n)
 
     def _tx_requested(self, n: int) -> None:
         r = self._r
         addr = TX_BASES[n]
-        r[addr] |= TxCtrl.TXREQ
-        if self.assumptions.abat_is_level_sensitive and r[Reg.CANCTRL] & CanCtrl.ABAT:
-            r[addr] = r[addr] & ~TxCtrl.TXREQ | TxCtrl.ABTF
+        r[addr] |= _TX_TXREQ
+        if self.assumptions.abat_is_level_sensitive and r[_R_CANCTRL] & _CC_ABAT:
+            r[addr] = r[addr] & ~_TX_TXREQ | _TX_ABTF
             return
         if self._mode is Mode.NORMAL:
             if self._link is not None:
@@ -594,40 +652,39 @@ class Mcp2515:
     def _abort_all(self) -> None:
         r = self._r
         for n, addr in enumerate(TX_BASES):
-            if r[addr] & TxCtrl.TXREQ:
+            if r[addr] & _TX_TXREQ:
                 if n == self._in_flight:
                     self._abort_in_flight = True
                 else:
-                    r[addr] = r[addr] & ~TxCtrl.TXREQ | TxCtrl.ABTF
+                    r[addr] = r[addr] & ~_TX_TXREQ | _TX_ABTF
 
     def _refresh_txrts(self) -> None:
         r = self._r
-        modes = r[Reg.TXRTSCTRL] & 0x07
+        modes = r[_R_TXRTSCTRL] & 0x07
         levels = 0
         for n in range(3):
             if self._txrts_pins[n] and not modes & (1 << n):
                 levels |= 0x08 << n
-        r[Reg.TXRTSCTRL] = modes | levels
+        r[_R_TXRTSCTRL] = modes | levels
 
     # ==== interrupts ==========================================================================
 
     def _update_int(self) -> None:
         """The one place that derives INT and CANSTAT.ICOD from CANINTE and CANINTF."""
         r = self._r
-        active = r[Reg.CANINTE] & r[Reg.CANINTF]
+        active = r[_R_CANINTE] & r[_R_CANINTF]
         icod = _ICOD[active]
-        if (r[Reg.CANSTAT] >> 1) & 0x07 != icod:
-            canstat = (r[Reg.CANSTAT] & 0xE0) | icod << 1
-            for high in range(0, 0x80, 0x10):
-                r[high | 0x0E] = canstat
+        canstat = r[_R_CANSTAT]
+        if (canstat >> 1) & 0x07 != icod:
+            r[_R_CANSTAT] = (canstat & 0xE0) | icod << 1
         self._int = active != 0
 
     def _flush_int(self) -> None:
-        if self._in_spi or self._int == self._int_notified:
+        if self._in_spi or self._int is self._int_notified:
             return
-        self._int_notified = self._int
-        for listener in tuple(self._int_listeners):
-            listener(self._int)
+        level = self._int_notified = self._int
+        for listener in self._int_listeners:
+            listener(level)
 
     # ==== error state =========================================================================
 
@@ -635,26 +692,26 @@ class Mcp2515:
         c = self._confinement
         r = self._r
         tec, rec = c.tec, c.rec
-        r[Reg.TEC] = min(tec, 255)
-        r[Reg.REC] = min(rec, 255)
+        r[_R_TEC] = min(tec, 255)
+        r[_R_REC] = min(rec, 255)
         bits = 0
         if tec >= 96:
-            bits |= Eflg.TXWAR
+            bits |= _E_TXWAR
         if rec >= 96:
-            bits |= Eflg.RXWAR
+            bits |= _E_RXWAR
         if bits:
-            bits |= Eflg.EWARN
+            bits |= _E_EWARN
         if tec >= 128:
-            bits |= Eflg.TXEP
+            bits |= _E_TXEP
         if rec >= 128:
-            bits |= Eflg.RXEP
+            bits |= _E_RXEP
         if c.bus_off:
-            bits |= Eflg.TXBO
-        old = r[Reg.EFLG] & 0x3F
+            bits |= _E_TXBO
+        old = r[_R_EFLG] & 0x3F
         if bits != old:
-            r[Reg.EFLG] = (r[Reg.EFLG] & 0xC0) | bits
+            r[_R_EFLG] = (r[_R_EFLG] & 0xC0) | bits
             if bits & ~old or self.assumptions.errif_on_leaving_state:
-                r[Reg.CANINTF] |= Int.ERR
+                r[_R_CANINTF] |= _I_ERR
             self._update_int()
             if log.isEnabledFor(logging.DEBUG):
                 log.debug("%s: TEC=%d REC=%d %s", self.name, tec, rec, c.state.value)
@@ -667,7 +724,7 @@ class Mcp2515:
         best, best_key = None, -1
         for n in range(3):
             ctrl = r[TX_BASES[n]]
-            if ctrl & TxCtrl.TXREQ:
+            if ctrl & _TX_TXREQ:
                 key = (ctrl & 0x03) << 2 | n
                 if key > best_key:
                     best, best_key = n, key
@@ -702,20 +759,20 @@ class Mcp2515:
         aborting = self._abort_in_flight
         self._abort_in_flight = False
         if outcome is TxOutcome.SUCCESS:
-            r[addr] &= ~TxCtrl.TXREQ & 0xFF
-            r[Reg.CANINTF] |= _TX_FLAGS[n]
+            r[addr] &= ~_TX_TXREQ & 0xFF
+            r[_R_CANINTF] |= _TX_FLAGS[n]
         else:
             if outcome is TxOutcome.LOST_ARBITRATION:
-                r[addr] |= TxCtrl.MLOA
+                r[addr] |= _TX_MLOA
             else:
-                r[addr] |= TxCtrl.TXERR
-                r[Reg.CANINTF] |= Int.MERR
-            one_shot = bool(r[Reg.CANCTRL] & CanCtrl.OSM)
+                r[addr] |= _TX_TXERR
+                r[_R_CANINTF] |= _I_MERR
+            one_shot = bool(r[_R_CANCTRL] & _CC_OSM)
             if aborting or one_shot:
-                abat = bool(r[Reg.CANCTRL] & CanCtrl.ABAT)
-                if r[addr] & TxCtrl.TXREQ or abat:
+                abat = bool(r[_R_CANCTRL] & _CC_ABAT)
+                if r[addr] & _TX_TXREQ or abat:
                     set_abtf = abat or (one_shot and self.assumptions.one_shot_failure_sets_abtf)
-                    r[addr] = r[addr] & ~TxCtrl.TXREQ | (TxCtrl.ABTF if set_abtf else 0)
+                    r[addr] = r[addr] & ~_TX_TXREQ | (_TX_ABTF if set_abtf else 0)
         self._update_int()
         if self._pending_mode is not None:
             self._enter_mode(self._pending_mode)
@@ -806,7 +863,7 @@ class Mcp2515:
         data = frame.data
         if data:
             self._mab[: len(data)] = data
-        rx0ctrl = r[Reg.RXB0CTRL]
+        rx0ctrl = r[_R_RXB0CTRL]
         rxm0 = (rx0ctrl >> 5) & 3
         _, masks = self._filter_table()
         hit = (
@@ -814,29 +871,29 @@ class Mcp2515:
             if rxm0 == 3
             else self._match(frame, rxm0, 0, 1, masks[0])
         )
-        intf = r[Reg.CANINTF]
+        intf = r[_R_CANINTF]
         if hit is not None:
-            if not intf & Int.RX0:
+            if not intf & _I_RX0:
                 self._load_rx(0, frame, hit)
-            elif rx0ctrl & RxCtrl.BUKT:
-                if not intf & Int.RX1:
+            elif rx0ctrl & _RX_BUKT:
+                if not intf & _I_RX1:
                     self._load_rx(1, frame, hit)  # rollover: RXB1's filters are not consulted
                 else:
-                    self._overflow(Eflg.RX1OVR)
+                    self._overflow(_E_RX1OVR)
             else:
-                self._overflow(Eflg.RX0OVR)
+                self._overflow(_E_RX0OVR)
         else:
-            rxm1 = (r[Reg.RXB1CTRL] >> 5) & 3
+            rxm1 = (r[_R_RXB1CTRL] >> 5) & 3
             hit = (
                 2 + self.assumptions.filhit_when_accept_all
                 if rxm1 == 3
                 else self._match(frame, rxm1, 2, 5, masks[1])
             )
             if hit is not None:
-                if not intf & Int.RX1:
+                if not intf & _I_RX1:
                     self._load_rx(1, frame, hit)
                 else:
-                    self._overflow(Eflg.RX1OVR)
+                    self._overflow(_E_RX1OVR)
         self._update_int()
         if log.isEnabledFor(FRAME_LOG_LEVEL):
             log.log(FRAME_LOG_LEVEL, "%s RX %s filter %s", self.name, frame, hit)
@@ -847,29 +904,31 @@ class Mcp2515:
         ident = frame.arbitration_id
         dlc = frame.wire_dlc
         if frame.is_extended:
-            r[base + SIDH] = ident >> 21
-            r[base + SIDL] = ((ident >> 18) & 0x07) << 5 | SIDL_EXIDE | (ident >> 16) & 0x03
-            r[base + EID8] = (ident >> 8) & 0xFF
-            r[base + EID0] = ident & 0xFF
-            r[base + DLC] = dlc | (DLC_RTR if frame.is_remote else 0)
+            r[base + SIDH : base + D0] = bytes(
+                (
+                    ident >> 21,
+                    ((ident >> 18) & 0x07) << 5 | SIDL_EXIDE | (ident >> 16) & 0x03,
+                    (ident >> 8) & 0xFF,
+                    ident & 0xFF,
+                    dlc | (DLC_RTR if frame.is_remote else 0),
+                )
+            )
         else:
-            r[base + SIDH] = ident >> 3
-            r[base + SIDL] = (ident & 0x07) << 5 | (SIDL_SRR if frame.is_remote else 0)
-            r[base + EID8] = 0
-            r[base + EID0] = 0
-            r[base + DLC] = dlc
+            r[base + SIDH : base + D0] = bytes(
+                (ident >> 3, (ident & 0x07) << 5 | (SIDL_SRR if frame.is_remote else 0), 0, 0, dlc)
+            )
         r[base + D0 : base + D0 + 8] = self._mab
-        rtr = RxCtrl.RXRTR if frame.is_remote else 0
+        rtr = _RX_RXRTR if frame.is_remote else 0
         if n == 0:
             r[base] = (r[base] & 0x66) | rtr | (hit & 1)  # keep RXM, BUKT, BUKT1
         else:
             r[base] = (r[base] & 0x60) | rtr | hit
-        r[Reg.CANINTF] |= _RX_FLAGS[n]
+        r[_R_CANINTF] |= _RX_FLAGS[n]
 
     def _overflow(self, flag: int) -> None:
         r = self._r
-        r[Reg.EFLG] |= flag
-        r[Reg.CANINTF] |= Int.ERR
+        r[_R_EFLG] |= flag
+        r[_R_CANINTF] |= _I_ERR
 
     # ==== sleep ===============================================================================
 
@@ -883,7 +942,7 @@ class Mcp2515:
         self._wake_task = None
         if self._mode is not Mode.SLEEP:
             return
-        ctrl = self._r[Reg.CANCTRL]
+        ctrl = self._r[_R_CANCTRL]
         self._set_canctrl((ctrl & 0x1F) | Mode.LISTEN_ONLY << 5)
         self._enter_mode(Mode.LISTEN_ONLY)  # wakes into Listen-Only (reference §5.3)
         self._flush_int()
@@ -931,8 +990,24 @@ class Mcp2515:
     def can_tx_outcome(self, outcome: TxOutcome) -> None:
         """End of the attempt: TXREQ/TXnIF on success; MLOA or TXERR+MERRF, one-shot and abort
         handling otherwise (DS §3)."""
+        n = self._in_flight
+        if (
+            outcome is TxOutcome.LOST_ARBITRATION
+            and n is not None
+            and not self._abort_in_flight
+            and self._pending_mode is None
+            and not self._r[_R_CANCTRL] & _CC_OSM
+        ):  # the common case on a busy bus: MLOA, stay pending, no interrupt source changes
+            self._in_flight = None
+            self._r[TX_BASES[n]] |= _TX_MLOA
+            return
         self._finish_tx(outcome)
         self._flush_int()
+
+    def can_tx_pending(self) -> bool:
+        """A TX buffer is waiting (TXREQ set) and the chip is in Normal mode."""
+        r = self._r
+        return self._mode is Mode.NORMAL and bool((r[0x30] | r[0x40] | r[0x50]) & _TX_TXREQ)
 
     def can_frame_seen(self, frame: CanFrame) -> None:
         """A valid frame from another node (Normal and Listen-Only modes)."""
@@ -943,7 +1018,7 @@ class Mcp2515:
     def can_rx_error(self) -> None:
         """An error seen while receiving: CANINTF.MERRF."""
         if self._mode in (Mode.NORMAL, Mode.LISTEN_ONLY):
-            self._r[Reg.CANINTF] |= Int.MERR
+            self._r[_R_CANINTF] |= _I_MERR
             self._update_int()
             self._flush_int()
 
@@ -951,9 +1026,9 @@ class Mcp2515:
         """Bus activity while asleep: WAKIF and, after the oscillator starts, Listen-Only."""
         if self._mode is not Mode.SLEEP:
             return
-        if self.assumptions.wake_requires_wakie and not self._r[Reg.CANINTE] & Int.WAK:
+        if self.assumptions.wake_requires_wakie and not self._r[_R_CANINTE] & _I_WAK:
             return
-        self._r[Reg.CANINTF] |= Int.WAK
+        self._r[_R_CANINTF] |= _I_WAK
         self._update_int()
         self._schedule_wake()
         self._flush_int()
