@@ -357,8 +357,8 @@ class _Wire:
                 node.suspend_until_ns = self.idle_at_ns + SUSPEND_TRANSMISSION_BITS * bit_ns
         if attempt.kind is not None or self.bus_off_nodes:
             self._track_bus_off(now)
-        if medium._listeners and self.shared:
-            medium._notify(frame, attempt, now)
+        if medium._observers and self.shared:
+            medium._emit(attempt, now)
         if log.isEnabledFor(FRAME_LOG_LEVEL):
             log.log(
                 FRAME_LOG_LEVEL,
@@ -849,7 +849,7 @@ class CanMedium:
         self._wire = _Wire(self, shared=True)
         self.stats = BusStatistics(started_ns=clock.now_ns)
         self.faults = BusFaults(self)
-        self._listeners: list[tuple[Callable[[can.Message], None], bool]] = []
+        self._observers: list[Callable[[BusEvent], None]] = []
 
     # ---- attaching --------------------------------------------------------------------------
 
@@ -916,13 +916,34 @@ class CanMedium:
 
     # ---- listeners --------------------------------------------------------------------------
 
-    def add_listener(self, listener: object, *, error_frames: bool = False) -> Callable[[], None]:
+    def on_event(self, observer: Callable[[BusEvent], None]) -> Callable[[], None]:
+        """Call ``observer(event)`` for every frame and error frame on the shared wire.
+
+        Returns a function that removes the observer.
+        """
+        self._observers.append(observer)
+
+        def remove() -> None:
+            if observer in self._observers:
+                self._observers.remove(observer)
+
+        return remove
+
+    def add_listener(
+        self,
+        listener: object,
+        *,
+        error_frames: bool = False,
+        exclude_senders: frozenset[str] | set[str] = frozenset(),
+    ) -> Callable[[], None]:
         """Give ``listener`` every frame that completes on the wire, as a :class:`can.Message`.
 
         ``listener`` is a python-can :class:`can.Listener` (e.g. ``can.Logger("run.blf")``,
         ``can.Printer()``, ``can.BufferedReader()``) or a callable taking a message. With
         ``error_frames`` it also gets error frames, encoded as SocketCAN does
         (``is_error_frame``, class bits in the id, TEC/REC of the transmitter in bytes 6 and 7).
+        Frames sent by the nodes named in ``exclude_senders`` are left out (a bridge does not echo
+        back what it injected). Timestamps are clock time plus :attr:`epoch_s`.
         Returns a function that removes the listener.
         """
         fn: Callable[[can.Message], None]
@@ -933,21 +954,30 @@ class CanMedium:
             fn = listener
         else:
             raise TypeError(f"{listener!r} is neither a can.Listener nor a callable")
-        entry = (fn, error_frames)
-        self._listeners.append(entry)
-        return lambda: self._listeners.remove(entry) if entry in self._listeners else None
+        excluded = frozenset(exclude_senders)
+        channel = self.name
 
-    def _notify(self, frame: CanFrame, attempt: _Attempt, now_ns: int) -> None:
-        ts = self.epoch_s + now_ns / 1e9
-        if attempt.kind is None:
-            msg = frame.to_message(timestamp=ts, channel=self.name)
-            for fn, _errors in self._listeners:
-                fn(msg)
-            return
-        err = _error_message(attempt, ts, self.name)
-        for fn, errors in self._listeners:
-            if errors:
-                fn(err)
+        def observer(event: BusEvent) -> None:
+            if event.error is not None and not error_frames:
+                return
+            if excluded and excluded.intersection(event.senders):
+                return
+            fn(event.to_message(self.epoch_s, channel))
+
+        return self.on_event(observer)
+
+    def _emit(self, attempt: _Attempt, now_ns: int) -> None:
+        conf = attempt.senders[0].controller.confinement
+        event = BusEvent(
+            now_ns,
+            attempt.frame,
+            tuple(n.name for n in attempt.senders),
+            attempt.kind,
+            min(conf.tec, 255),
+            min(conf.rec, 255),
+        )
+        for observer in tuple(self._observers):
+            observer(event)
 
     def __repr__(self) -> str:
         return (
@@ -956,11 +986,35 @@ class CanMedium:
         )
 
 
-def _error_message(attempt: _Attempt, timestamp: float, channel: str) -> can.Message:
+@dataclass(frozen=True, slots=True)
+class BusEvent:
+    """A frame (``error`` None) or an error frame that occupied the shared wire.
+
+    ``time_ns``: end of the frame (EOF) or of the error frame; ``senders``: the transmitting
+    node(s); ``tec``/``rec``: the first sender's counters afterwards.
+    """
+
+    time_ns: int
+    frame: CanFrame
+    senders: tuple[str, ...]
+    error: ErrorKind | None
+    tec: int
+    rec: int
+
+    def to_message(self, epoch_s: float = 0.0, channel: str | None = None) -> can.Message:
+        """As a python-can message: the frame, or a SocketCAN-style error frame."""
+        ts = epoch_s + self.time_ns / 1e9
+        if self.error is None:
+            return self.frame.to_message(timestamp=ts, channel=channel)
+        return _error_message(self.error, self.tec, self.rec, ts, channel)
+
+
+def _error_message(
+    kind: ErrorKind, tec: int, rec: int, timestamp: float, channel: str | None
+) -> can.Message:
     import can
 
     data = bytearray(8)
-    kind = attempt.kind
     ident = CAN_ERR_BUSERROR | CAN_ERR_CNT
     if kind is ErrorKind.ACK:
         ident |= CAN_ERR_ACK
@@ -974,9 +1028,8 @@ def _error_message(attempt: _Attempt, timestamp: float, channel: str) -> can.Mes
             data[2] = CAN_ERR_PROT_BIT
         else:
             data[2] = CAN_ERR_PROT_STUFF
-    conf = attempt.senders[0].controller.confinement
-    data[6] = min(conf.tec, 255)
-    data[7] = min(conf.rec, 255)
+    data[6] = tec
+    data[7] = rec
     return can.Message(
         timestamp=timestamp,
         arbitration_id=ident,

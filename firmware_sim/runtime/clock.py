@@ -25,14 +25,17 @@ import heapq
 import itertools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from firmware_sim.runtime.lateness import LatenessStats
 
+if TYPE_CHECKING:
+    import numpy as np
+
 NS_PER_S = 1_000_000_000
 
-Callback = Callable[[], None]
+Callback = Callable[[], object]
+"""What the clock calls; a return value is ignored."""
 
 
 def seconds_to_ns(seconds: float) -> int:
@@ -128,7 +131,7 @@ class Clock(ABC):
         if seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {seed}")
         self.seed = seed
-        self.rng: np.random.Generator = np.random.default_rng(seed)
+        self._rng: np.random.Generator | None = None
         self._heap: list[tuple[int, int, int, Task]] = []
         self._seq = itertools.count()
 
@@ -146,6 +149,16 @@ class Clock(ABC):
 
     # ---- randomness ---------------------------------------------------------------------------
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The clock's random stream, seeded with :attr:`seed` (made on first use, so that
+        importing and building a clock does not import numpy)."""
+        if self._rng is None:
+            import numpy as np
+
+            self._rng = np.random.default_rng(self.seed)
+        return self._rng
+
     def child_rng(self, name: str) -> np.random.Generator:
         """An independent deterministic random stream for the component called ``name``.
 
@@ -153,6 +166,8 @@ class Clock(ABC):
         same in every process and Python version). Each call returns a fresh generator at the start
         of that stream.
         """
+        import numpy as np
+
         digest = hashlib.sha256(name.encode("utf-8")).digest()
         words = [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
         return np.random.default_rng(np.random.SeedSequence([self.seed, *words]))

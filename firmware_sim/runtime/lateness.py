@@ -5,8 +5,6 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-import numpy as np
-
 NS_PER_S = 1_000_000_000
 
 
@@ -49,6 +47,8 @@ class LatenessStats:
     def _percentile(self, q: float) -> float:
         if not self._samples:
             return 0.0
+        import numpy as np
+
         return float(np.percentile(np.fromiter(self._samples, dtype=np.int64), q)) / NS_PER_S
 
     @property
@@ -69,6 +69,8 @@ class LatenessStats:
     def summary(self) -> LatenessSummary:
         """All figures at once (one percentile pass)."""
         if self._samples:
+            import numpy as np
+
             arr = np.fromiter(self._samples, dtype=np.int64)
             p50, p99 = (float(v) / NS_PER_S for v in np.percentile(arr, [50.0, 99.0]))
         else:

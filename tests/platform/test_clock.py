@@ -161,7 +161,9 @@ def test_realtime_runs_a_1khz_task_for_the_requested_time() -> None:
     clock = RealTimeClock()
     task = clock.call_every(0.001, lambda: None, name="sampler")
     clock.run(0.1)
-    assert 95 <= task.runs <= 101
+    # every tick of the grid either ran or was counted as missed (a loaded machine skips some)
+    assert 99 <= task.runs + clock.lateness.missed_ticks <= 101
+    assert task.runs >= 50
     assert 0.1 <= clock.now < 0.2
     stats = clock.lateness.summary()
     assert stats.count == task.runs
