@@ -38,6 +38,11 @@ vcan-test: setup
 	$(VCAN_RUN) --setup
 	$(VCAN_RUN) --rw "$(CURDIR)" --timeout 900 -- $(CURDIR)/$(PY) -m pytest -p no:cacheprovider -m vcan -v tests
 
+# The main job: the emulated hand (dorahand-sim in its own process) plus a short scripted grasp
+# through the SDK over TCP, printing live state.
+demo: setup
+	$(PY) -m tools.demo
+
 bench: setup
 	$(PY) -m tools.bench
 
