@@ -1,0 +1,214 @@
+"""``dorahand-sim``: start a virtual DoraHand in real time and serve it over emulated USB and TCP.
+
+::
+
+    dorahand-sim                                  # 3F, TCP 127.0.0.1:2020, a pty
+    dorahand-sim --variant 2f --tcp 127.0.0.1:0 --pty-link /tmp/DoraHand_ttyUSB
+    dorahand-sim --no-pty --tcp 0.0.0.0:2020      # other machines may connect (asked for)
+    dorahand-sim --can-log run.blf --seed 7 --unplug 3
+
+It prints one line when ready, with the URLs a host uses::
+
+    dorahand-sim ready: 3F hand, tcp://127.0.0.1:2020 serial:///dev/pts/7 (pid 1234)
+
+and shuts down cleanly on SIGINT or SIGTERM (servers closed, pty link removed, CAN log closed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+from pathlib import Path
+from types import FrameType
+
+from firmware_sim.assembly.variants import VARIANTS, ConfigError, HandConfig
+from firmware_sim.hostlink import DEFAULT_PORT, is_loopback, parse_host_port
+
+log = logging.getLogger("dorahand-sim")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line."""
+    p = argparse.ArgumentParser(
+        prog="dorahand-sim",
+        description="Start a virtual DoraHand in real time and serve its host link over an "
+        "emulated USB serial device (a pty) and emulated Ethernet (TCP).",
+    )
+    p.add_argument(
+        "--variant",
+        choices=sorted(VARIANTS),
+        default=None,
+        help="hand variant: 3f (three fingers, default) or 2f (two fingers, seed 4.3.1)",
+    )
+    p.add_argument(
+        "--config",
+        type=Path,
+        help="a JSON hand configuration (keys of firmware_sim.assembly.variants.HandConfig); "
+        "--variant and the other options override it",
+    )
+    p.add_argument(
+        "--tcp",
+        default=f"127.0.0.1:{DEFAULT_PORT}",
+        metavar="HOST:PORT",
+        help="TCP address of the emulated Ethernet link (default 127.0.0.1:2020; port 0 picks "
+        "a free one; another host than loopback exposes the hand to the network)",
+    )
+    p.add_argument("--no-tcp", action="store_true", help="serve no TCP link")
+    pty = p.add_mutually_exclusive_group()
+    pty.add_argument(
+        "--pty", dest="pty", action="store_true", default=True, help="serve a pty (default)"
+    )
+    pty.add_argument("--no-pty", dest="pty", action="store_false", help="serve no pty")
+    p.add_argument(
+        "--pty-link",
+        type=Path,
+        metavar="PATH",
+        help="make PATH a symlink to the pty (a stable name, like /dev/DoraHand_ttyUSB)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed of the hand (default 0)")
+    p.add_argument(
+        "--interface",
+        default=None,
+        help="python-can interface of the internal CAN bus (default: the in-process modelled "
+        "bus; e.g. socketcan)",
+    )
+    p.add_argument("--channel", default=None, help="python-can channel of the bus (e.g. vcan0)")
+    p.add_argument(
+        "--can-log",
+        type=Path,
+        metavar="FILE",
+        help="record every CAN frame with python-can's logger (.asc, .blf, .log, .csv, …)",
+    )
+    p.add_argument(
+        "--report-rate", type=int, default=None, metavar="HZ", help="state stream rate (≤ 60 Hz)"
+    )
+    p.add_argument(
+        "--watchdog-ms",
+        type=int,
+        default=None,
+        metavar="MS",
+        help="host watchdog timeout at power-up (0: off until a host arms it; default 1000)",
+    )
+    p.add_argument(
+        "--watchdog",
+        choices=("hold", "stop"),
+        default=None,
+        help="what the hand does when the host falls silent (default hold)",
+    )
+    p.add_argument(
+        "--unplug",
+        type=int,
+        action="append",
+        default=[],
+        metavar="SLOT",
+        help="start with no finger in SLOT (repeatable)",
+    )
+    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> HandConfig:
+    """The hand configuration the options describe.
+
+    :raises ConfigError: for an inconsistent configuration.
+    """
+    base = HandConfig.from_json(args.config.read_text()) if args.config else HandConfig()
+    changes: dict[str, object] = {}
+    if args.variant is not None:
+        changes["variant"] = args.variant
+    if args.report_rate is not None:
+        changes["report_rate_hz"] = args.report_rate
+    if args.watchdog_ms is not None:
+        if args.watchdog_ms < 0:
+            raise ConfigError("--watchdog-ms must be >= 0")
+        changes["watchdog_timeout_s"] = args.watchdog_ms / 1e3 if args.watchdog_ms else None
+    if args.watchdog is not None:
+        changes["watchdog_behaviour"] = args.watchdog
+    cfg = base.with_(**changes) if changes else base
+    if args.unplug:
+        plugged = tuple(s for s in cfg.plugged_slots if s not in args.unplug)
+        bad = [s for s in args.unplug if s not in cfg.finger_slots]
+        if bad:
+            raise ConfigError(f"--unplug: the {cfg.variant} hand has no slot(s) {bad}")
+        cfg = cfg.with_(plugged=plugged)
+    return cfg
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the emulator until SIGINT or SIGTERM. Returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    try:
+        config = config_from_args(args)
+    except (ConfigError, OSError, json.JSONDecodeError) as exc:
+        parser.error(str(exc))
+    tcp = None if args.no_tcp else args.tcp
+    if tcp is not None:
+        try:
+            host, _port = parse_host_port(tcp)
+        except ValueError as exc:
+            parser.error(f"--tcp: {exc}")
+        if not is_loopback(host):
+            log.warning("serving TCP on %s: the hand can be commanded from the network", host)
+    if not args.pty and tcp is None:
+        parser.error("with --no-pty and --no-tcp a host could not connect; serve at least one")
+    if (args.interface is None) != (args.channel is None) and args.interface != "virtual":
+        parser.error("--interface and --channel go together")
+
+    from firmware_sim.assembly.hand import VirtualHand
+
+    try:
+        hand = VirtualHand.start(
+            config,
+            realtime=True,
+            seed=args.seed,
+            tcp=tcp,
+            pty=args.pty,
+            pty_link=args.pty_link,
+            can_log=args.can_log,
+            can_interface=args.interface,
+            can_channel=args.channel,
+        )
+    except OSError as exc:
+        print(f"dorahand-sim: cannot start: {exc}", file=sys.stderr)
+        return 1
+    except ValueError as exc:
+        print(f"dorahand-sim: {exc}", file=sys.stderr)
+        return 2
+
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    urls = " ".join(hand.urls.values())
+    extra = ""
+    if hand.pty_server is not None and args.pty_link:
+        extra = f" (pty {hand.pty_server.slave_path})"
+    print(
+        f"dorahand-sim ready: {config.variant.upper()} hand, {urls}{extra} (pid {os.getpid()})",
+        flush=True,
+    )
+    try:
+        while not stop.wait(0.2):
+            if hand.clock_error is not None:
+                print(f"dorahand-sim: the simulation stopped: {hand.clock_error}", file=sys.stderr)
+                return 1
+    finally:
+        hand.stop()
+    late = hand.lateness()
+    log.info("shut down; tick lateness p99 %.3f ms", late.p99 * 1e3 if late else 0.0)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
