@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
             log.warning("serving TCP on %s: the hand can be commanded from the network", host)
     if not args.pty and tcp is None:
         parser.error("with --no-pty and --no-tcp a host could not connect; serve at least one")
-    if (args.interface is None) != (args.channel is None) and args.interface != "virtual":
+    if (args.interface is None) != (args.channel is None):
         parser.error("--interface and --channel go together")
 
     from firmware_sim.assembly.hand import VirtualHand

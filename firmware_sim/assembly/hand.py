@@ -194,6 +194,75 @@ class SlotWiring:
         self._leave_bus()
 
 
+class PythonCanWire:
+    """The hand's CAN bus on a python-can interface instead of the modelled medium.
+
+    Every board's MCP2515 gets its own python-can bus on ``channel`` (through
+    :class:`~firmware_sim.bus.pycan.PythonCanLink`), so the traffic is what ``candump vcan0`` or
+    any python-can tool sees. Attaching and detaching follow the slots' CAN switches as on the
+    modelled medium. What python-can's ``virtual`` and ``vcan`` lack, this lacks too: no
+    arbitration, acknowledgement or error confinement, and no bus fault injection.
+
+    :param interface: python-can interface (``"socketcan"``, ``"virtual"``, …).
+    :param channel: its channel (``"vcan0"``).
+    :param bitrate: the bit rate the boards configure.
+    """
+
+    def __init__(self, clock: Clock, interface: str, channel: str, bitrate: int) -> None:
+        self.clock = clock
+        self.interface = interface
+        self.channel = channel
+        self.bitrate = bitrate
+        self.name = f"{interface}:{channel}"
+        self._links: dict[str, Any] = {}
+        self._notifiers: list[Any] = []
+        from firmware_sim.bus.pycan import open_bus
+
+        probe = open_bus(interface, channel)  # fail here, with a clear error, not later
+        probe.shutdown()
+
+    def attach(self, controller: Any, *, name: str) -> None:
+        """Put ``controller`` on the python-can channel."""
+        from firmware_sim.bus.pycan import PythonCanLink
+
+        if name in self._links:
+            raise ValueError(f"a node called {name!r} is already on {self.name}")
+        self._links[name] = PythonCanLink.open(self.clock, controller, self.interface, self.channel)
+
+    def detach(self, name: str) -> None:
+        """Take node ``name`` off the channel."""
+        self._links.pop(name).close()
+
+    def add_listener(self, listener: object, *, error_frames: bool = False) -> Callable[[], None]:
+        """Give ``listener`` (a :class:`can.Listener`, e.g. ``can.Logger``) every frame on the
+        channel, from a python-can :class:`can.Notifier` of its own."""
+        import can
+
+        from firmware_sim.bus.pycan import open_bus
+
+        bus = open_bus(self.interface, self.channel)
+        notifier = can.Notifier(bus, [listener])  # type: ignore[list-item]
+        self._notifiers.append((notifier, bus))
+
+        def remove() -> None:
+            notifier.stop()
+            bus.shutdown()
+
+        return remove
+
+    @property
+    def faults(self) -> Any:
+        """Not available: bus faults need the modelled medium."""
+        raise HandStateError(
+            "CAN fault injection needs the in-process modelled bus (no --interface/--channel)"
+        )
+
+    def close(self) -> None:
+        """Close every link."""
+        for name in list(self._links):
+            self.detach(name)
+
+
 class MainBoard:
     """The main board's hardware and firmware, with the power module, the slots and the pico.
 
@@ -303,16 +372,18 @@ class VirtualHand:
         can_channel: str | None = None,
     ) -> None:
         self.config = as_config(config)
-        if can_interface not in (None, "virtual-medium"):
-            raise HandStateError(
-                f"CAN interface {can_interface!r}: only the in-process modelled bus is wired in "
-                "this version (python-can interfaces are not supported yet)"
-            )
-        self.can_channel = can_channel
+        if (can_interface is None) != (can_channel is None):
+            raise HandStateError("give both can_interface and can_channel (or neither)")
         self.realtime = realtime
         self.seed = seed
         self.clock: Clock = RealTimeClock(seed) if realtime else VirtualClock(seed)
-        self.medium = CanMedium(self.clock, self.config.can_bitrate, name="dorahand")
+        self.medium: Any
+        if can_interface is not None and can_channel is not None:
+            self.medium = PythonCanWire(
+                self.clock, can_interface, can_channel, self.config.can_bitrate
+            )
+        else:
+            self.medium = CanMedium(self.clock, self.config.can_bitrate, name="dorahand")
         self.main = MainBoard(self.clock, self.config, self.medium)
         self._can_logger: Any = None
         self._remove_logger: Callable[[], None] | None = None
@@ -402,6 +473,8 @@ class VirtualHand:
             self._remove_logger()
         if self._can_logger is not None:
             self._can_logger.stop()
+        if isinstance(self.medium, PythonCanWire):
+            self.medium.close()
 
     def __enter__(self) -> VirtualHand:
         if not self._started:

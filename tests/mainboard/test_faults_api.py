@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -104,3 +106,26 @@ def test_virtual_time_api() -> None:
             _ = hand.url
         assert hand.run_until(lambda: hand.now >= 0.05, timeout_s=1.0)
         assert not hand.run_until(lambda: False, timeout_s=0.01)
+
+
+def test_boards_on_a_python_can_channel_and_a_can_log(tmp_path: Path) -> None:
+    import can
+
+    log = tmp_path / "run.asc"
+    with VirtualHand.start(
+        {"variant": "2f"},
+        seed=2,
+        tcp=None,
+        pty=False,
+        can_interface="virtual",
+        can_channel=f"dorahand-test-{os.getpid()}",
+    ) as hand:
+        hand.advance(0.3)
+        assert hand.operational_slots() == [1, 2]
+        with pytest.raises(HandStateError, match="modelled bus"):
+            _ = hand.faults.can
+    with VirtualHand.start({"plugged": [1]}, seed=2, tcp=None, pty=False, can_log=log) as hand:
+        hand.advance(0.2)
+    frames = [m for m in can.LogReader(str(log)) if not m.is_error_frame]
+    assert len(frames) > 20
+    assert {m.arbitration_id >> 4 for m in frames} >= {0x01, 0x08, 0x70}  # SYNC, telemetry, HB
