@@ -39,6 +39,13 @@ def _to_wire(value: float, lsb: float) -> int:
     return round(value / lsb)
 
 
+def _from_wire(counts: int, lsb: float) -> float:
+    # Divide by the whole number of counts per unit rather than multiply by the LSB: 700 / 1000
+    # is exactly the double nearest 0.7, while 700 * 0.001 is not (a limit check of "700 mA <=
+    # 0.7 A" must pass).
+    return counts / round(1.0 / lsb)
+
+
 def rad_to_wire(angle_rad: float) -> int:
     """Angle in rad → wire counts of 0.01°."""
     return _to_wire(math.degrees(angle_rad), ANGLE_LSB_DEG)
@@ -46,7 +53,7 @@ def rad_to_wire(angle_rad: float) -> int:
 
 def wire_to_rad(counts: int) -> float:
     """Wire counts of 0.01° → rad."""
-    return math.radians(counts * ANGLE_LSB_DEG)
+    return math.radians(_from_wire(counts, ANGLE_LSB_DEG))
 
 
 def deg_to_wire(angle_deg: float) -> int:
@@ -56,7 +63,7 @@ def deg_to_wire(angle_deg: float) -> int:
 
 def wire_to_deg(counts: int) -> float:
     """Wire counts of 0.01° → degrees."""
-    return counts * ANGLE_LSB_DEG
+    return _from_wire(counts, ANGLE_LSB_DEG)
 
 
 def radps_to_wire(velocity_rad_s: float) -> int:
@@ -66,7 +73,7 @@ def radps_to_wire(velocity_rad_s: float) -> int:
 
 def wire_to_radps(counts: int) -> float:
     """Wire counts of 0.1 °/s → rad/s."""
-    return math.radians(counts * VELOCITY_LSB_DPS)
+    return math.radians(_from_wire(counts, VELOCITY_LSB_DPS))
 
 
 def amp_to_wire(current_a: float) -> int:
@@ -76,7 +83,7 @@ def amp_to_wire(current_a: float) -> int:
 
 def wire_to_amp(counts: int) -> float:
     """Wire mA → A."""
-    return counts * CURRENT_LSB_A
+    return _from_wire(counts, CURRENT_LSB_A)
 
 
 def newton_to_wire(force_n: float) -> int:
@@ -86,7 +93,7 @@ def newton_to_wire(force_n: float) -> int:
 
 def wire_to_newton(counts: int) -> float:
     """Wire mN → N."""
-    return counts * FORCE_LSB_N
+    return _from_wire(counts, FORCE_LSB_N)
 
 
 def metre_to_wire(position_m: float) -> int:
@@ -96,7 +103,7 @@ def metre_to_wire(position_m: float) -> int:
 
 def wire_to_metre(counts: int) -> float:
     """Wire counts of 0.01 mm → m."""
-    return counts * POSITION_LSB_M
+    return _from_wire(counts, POSITION_LSB_M)
 
 
 def celsius_to_wire(temperature_c: float) -> int:
@@ -106,7 +113,7 @@ def celsius_to_wire(temperature_c: float) -> int:
 
 def wire_to_celsius(counts: int) -> float:
     """Wire counts of 0.1 °C → °C."""
-    return counts * TEMPERATURE_LSB_C
+    return _from_wire(counts, TEMPERATURE_LSB_C)
 
 
 def volt_to_wire(voltage_v: float) -> int:
@@ -116,7 +123,7 @@ def volt_to_wire(voltage_v: float) -> int:
 
 def wire_to_volt(counts: int) -> float:
     """Wire mV → V."""
-    return counts * VOLTAGE_LSB_V
+    return _from_wire(counts, VOLTAGE_LSB_V)
 
 
 def gram_force_to_newton(grams_force: float) -> float:

@@ -184,7 +184,7 @@ def _request(cmd: PalmJointCommand) -> PalmJointRequest:
         mode,
         math.radians(cmd.target_deg),
         math.radians(cmd.speed_dps) if cmd.speed_dps > 0.0 else None,
-        cmd.current_limit_ma * 1e-3 if cmd.current_limit_ma > 0.0 else None,
+        cmd.current_limit_ma / 1000.0 if cmd.current_limit_ma > 0.0 else None,
     )
 
 
