@@ -82,6 +82,15 @@ class CanFrame(_CanFrameFields):
             raise FrameError("a remote frame carries no data bytes")
         return tuple.__new__(cls, (arbitration_id, data, bool(is_extended), bool(is_remote), dlc))
 
+    @classmethod
+    def trusted(
+        cls, arbitration_id: int, data: bytes, is_extended: bool, is_remote: bool, dlc: int | None
+    ) -> CanFrame:
+        """Build a frame without checks, for decoders whose input cannot be out of range (an id
+        taken from 11 or 29 register bits, at most 8 data bytes). ``dlc`` must already be None
+        where it equals the default. Not for data from outside the simulator."""
+        return tuple.__new__(cls, (arbitration_id, data, is_extended, is_remote, dlc))
+
     @property
     def wire_dlc(self) -> int:
         """The DLC field as transmitted."""

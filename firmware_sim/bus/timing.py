@@ -96,17 +96,14 @@ _CRC_TABLE = _crc_table()
 
 
 def crc15(value: int, nbits: int) -> int:
-    """CAN CRC-15 of the ``nbits``-bit stream ``value`` (most significant bit first)."""
+    """CAN CRC-15 of the ``nbits``-bit stream ``value`` (most significant bit first).
+
+    With the register starting at 0, leading zero bits leave it at 0, so the stream is read as
+    whole bytes from a zero-padded start: one table step per byte.
+    """
     crc = 0
-    lead = nbits % 8
-    for i in range(nbits - 1, nbits - 1 - lead, -1):
-        bit = (value >> i) & 1
-        top = (crc >> 14) & 1
-        crc = (crc << 1) & 0x7FFF
-        if bit ^ top:
-            crc ^= CRC15_POLY
     table = _CRC_TABLE
-    for shift in range(nbits - lead - 8, -1, -8):
+    for shift in range(((nbits + 7) & ~7) - 8, -1, -8):
         crc = ((crc << 8) & 0x7FFF) ^ table[((crc >> 7) ^ (value >> shift)) & 0xFF]
     return crc
 
@@ -138,17 +135,38 @@ def _stuff_table() -> tuple[tuple[int, ...], ...]:
 _STUFF_TABLE = _stuff_table()
 
 
+def _lead_tables() -> tuple[tuple[int, ...], ...]:
+    # _LEAD[k][chunk]: the k bits after a first bit 0 (SOF), from state "a run of one 0".
+    out = []
+    for k in range(8):
+        row = []
+        for chunk in range(1 << k):
+            s, stuffed = 0, 0
+            for i in range(k - 1, -1, -1):
+                s, n = _stuff_step(s, (chunk >> i) & 1)
+                stuffed += n
+            row.append(s << 4 | stuffed)
+        out.append(tuple(row))
+    return tuple(out)
+
+
+_LEAD = _lead_tables()
+
+
 def count_stuff_bits(value: int, nbits: int) -> int:
     """Stuff bits the CAN rule inserts into the ``nbits``-bit stream ``value`` (MSB first)."""
     if nbits <= 0:
         return 0
-    state = (value >> (nbits - 1)) & 1  # first bit: a run of 1
-    stuffed = 0
     rest = nbits - 1
     lead = rest % 8
-    for i in range(rest - 1, rest - 1 - lead, -1):
-        state, k = _stuff_step(state, (value >> i) & 1)
-        stuffed += k
+    if (value >> (nbits - 1)) & 1 == 0:  # starts with 0 (SOF): the leading bits in one look-up
+        entry = _LEAD[lead][(value >> (rest - lead)) & ((1 << lead) - 1)]
+        state, stuffed = entry >> 4, entry & 0xF
+    else:
+        state, stuffed = 1, 0
+        for i in range(rest - 1, rest - 1 - lead, -1):
+            state, k = _stuff_step(state, (value >> i) & 1)
+            stuffed += k
     table = _STUFF_TABLE
     for shift in range(rest - lead - 8, -1, -8):
         entry = table[state][(value >> shift) & 0xFF]

@@ -321,10 +321,12 @@ def decode_rx_buffer(raw: bytes) -> CanFrame:
         ident = sid
         remote = bool(sidl & 0x10)
         extended = False
+    # register fields cannot hold an out-of-range id or more than 8 bytes: no checks needed
     if remote:
-        return CanFrame(ident, b"", extended, True, dlc)
-    n = min(dlc, 8)
-    return CanFrame(ident, bytes(raw[5 : 5 + n]), extended, False, dlc if dlc > 8 else None)
+        return CanFrame.trusted(ident, b"", extended, True, dlc or None)
+    if dlc > 8:
+        return CanFrame.trusted(ident, bytes(raw[5:13]), extended, False, dlc)
+    return CanFrame.trusted(ident, bytes(raw[5 : 5 + dlc]), extended, False, None)
 
 
 class Mcp2515Driver:

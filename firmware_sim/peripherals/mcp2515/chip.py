@@ -163,6 +163,31 @@ _ICOD = _icod_table()
 IntListener = Callable[[bool], None]
 
 
+def _rx_header(frame: CanFrame) -> bytes:
+    """RXBnSIDH…RXBnDLC for a received frame (SRR in SIDL for a standard remote frame, RTR in DLC
+    for an extended one: DS §4)."""
+    ident = frame.arbitration_id
+    dlc = frame.wire_dlc
+    if frame.is_extended:
+        return bytes(
+            (
+                ident >> 21,
+                ((ident >> 18) & 0x07) << 5 | SIDL_EXIDE | (ident >> 16) & 0x03,
+                (ident >> 8) & 0xFF,
+                ident & 0xFF,
+                dlc | (DLC_RTR if frame.is_remote else 0),
+            )
+        )
+    return bytes(
+        (ident >> 3, (ident & 0x07) << 5 | (SIDL_SRR if frame.is_remote else 0), 0, 0, dlc)
+    )
+
+
+_LAST_RX_HEADER: list[tuple[CanFrame | None, bytes]] = [(None, b"")]
+"""The last frame loaded into an RX buffer and its header bytes: every receiver of one bus frame
+gets the same object, so the header is built once per frame, not once per chip."""
+
+
 class Mcp2515:
     """The MCP2515 CAN controller behind its SPI interface.
 
@@ -213,6 +238,8 @@ class Mcp2515:
         self._tx_cache: list[CanFrame | None] = [None, None, None]
         self._filters: list[tuple[int, bool]] | None = None
         self._masks: list[int] | None = None
+        self._data_filtering = False
+        self._accept_cache: dict[tuple[object, ...], tuple[int | None, int | None]] = {}
         self._bit_time_ns: int | None = None
         self._loopback_task: Task | None = None
         self._wake_task: Task | None = None
@@ -368,7 +395,16 @@ class Mcp2515:
                         "buffers); the frame already on its way is not changed",
                         buf,
                     )
-                self._write_block(base + (D0 if sel & 1 else SIDH), data, 1)
+                start = base + (D0 if sel & 1 else SIDH)
+                end = start + n - 1
+                if end <= base + D0 + 8:  # stays inside the buffer: plain registers only
+                    r = self._r
+                    r[start:end] = data[1:]
+                    r[base + SIDL] &= _WMASK[base + SIDL]  # unimplemented bits read 0
+                    r[base + DLC] &= _WMASK[base + DLC]
+                    self._tx_cache[buf] = None
+                else:
+                    self._write_block(start, data, 1)
                 return _HZ1 * n
             if (op & 0xF8) == 0x80:  # RTS 1000 0nnn
                 if op & 0x07:
@@ -477,6 +513,7 @@ class Mcp2515:
             r[addr] = new
             self._filters = None
             self._masks = None
+            self._accept_cache.clear()
         elif addr in (_R_CNF1, _R_CNF2, _R_CNF3):
             r[addr] = new
             self._bit_time_ns = None
@@ -495,9 +532,11 @@ class Mcp2515:
             self._write_txbctrl((addr >> 4) - 3, new)
         elif addr == _R_RXB0CTRL:
             r[addr] = new & ~_RX_BUKT1 | (_RX_BUKT1 if new & _RX_BUKT else 0)
+            self._accept_cache.clear()
             self._check_rxm(new)
         elif addr == _R_RXB1CTRL:
             r[addr] = new
+            self._accept_cache.clear()
             self._check_rxm(new)
         elif addr == _R_BFPCTRL:
             r[addr] = new
@@ -740,12 +779,23 @@ class Mcp2515:
         sid = sidh << 3 | sidl >> 5
         dlc = dlc_reg & 0x0F
         remote = bool(dlc_reg & DLC_RTR)
-        data = b"" if remote else bytes(r[base + D0 : base + D0 + min(dlc, 8)])
-        if sidl & SIDL_EXIDE:
-            ident = sid << 18 | (sidl & 0x03) << 16 | r[base + EID8] << 8 | r[base + EID0]
-            frame = CanFrame(ident, data, True, remote, dlc if remote or dlc > 8 else None)
+        extended = bool(sidl & SIDL_EXIDE)
+        ident = (
+            sid << 18 | (sidl & 0x03) << 16 | r[base + EID8] << 8 | r[base + EID0]
+            if extended
+            else sid
+        )
+        # register fields cannot be out of range: build the frame without re-checking
+        if remote:
+            frame = CanFrame.trusted(ident, b"", extended, True, dlc or None)
+        elif dlc > 8:
+            frame = CanFrame.trusted(
+                ident, bytes(r[base + D0 : base + D0 + 8]), extended, False, dlc
+            )
         else:
-            frame = CanFrame(sid, data, False, remote, dlc if remote or dlc > 8 else None)
+            frame = CanFrame.trusted(
+                ident, bytes(r[base + D0 : base + D0 + dlc]), extended, False, None
+            )
         self._tx_cache[n] = frame
         return frame
 
@@ -823,6 +873,8 @@ class Mcp2515:
             filters = [(id29(b), bool(r[b + 1] & SIDL_EXIDE)) for b in FILTER_BASES]
             masks = [id29(b) for b in MASK_BASES]
             self._filters, self._masks = filters, masks
+            self._data_filtering = any(m & 0xFFFF for m in masks)
+            self._accept_cache.clear()
         return filters, masks
 
     def _match(self, frame: CanFrame, rxm: int, first: int, last: int, mask: int) -> int | None:
@@ -857,43 +909,57 @@ class Mcp2515:
                 return i
         return None
 
+    def _acceptance(self, frame: CanFrame) -> tuple[int | None, int | None]:
+        """(filter of RXB0 that accepts ``frame``, filter of RXB1 that does), each None when none
+        does — DS §4.5 with the RXM modes. Memoised per id (and data bytes 0-1 when data-byte
+        filtering is in use): filters can only change in Configuration mode, which clears it."""
+        r = self._r
+        rxm0 = (r[_R_RXB0CTRL] >> 5) & 3
+        rxm1 = (r[_R_RXB1CTRL] >> 5) & 3
+        _, masks = self._filter_table()
+        key: tuple[object, ...]
+        if not frame.is_extended and self._data_filtering:
+            key = (frame.arbitration_id, False, frame.is_remote, frame.data[:2])
+        else:
+            key = (frame.arbitration_id, frame.is_extended, frame.is_remote)
+        cache = self._accept_cache
+        hits = cache.get(key)
+        if hits is None:
+            accept_all = self.assumptions.filhit_when_accept_all
+            hit0 = accept_all if rxm0 == 3 else self._match(frame, rxm0, 0, 1, masks[0])
+            hit1 = 2 + accept_all if rxm1 == 3 else self._match(frame, rxm1, 2, 5, masks[1])
+            hits = (hit0, hit1)
+            if len(cache) >= 4096:
+                cache.clear()
+            cache[key] = hits
+        return hits
+
     def _receive(self, frame: CanFrame) -> None:
         """End of a valid frame: MAB → acceptance filtering → RXB0/RXB1 (DS Figure 4-3)."""
         r = self._r
         data = frame.data
         if data:
             self._mab[: len(data)] = data
-        rx0ctrl = r[_R_RXB0CTRL]
-        rxm0 = (rx0ctrl >> 5) & 3
-        _, masks = self._filter_table()
-        hit = (
-            self.assumptions.filhit_when_accept_all
-            if rxm0 == 3
-            else self._match(frame, rxm0, 0, 1, masks[0])
-        )
+        hit, hit1 = self._acceptance(frame)
         intf = r[_R_CANINTF]
         if hit is not None:
             if not intf & _I_RX0:
                 self._load_rx(0, frame, hit)
-            elif rx0ctrl & _RX_BUKT:
+            elif r[_R_RXB0CTRL] & _RX_BUKT:
                 if not intf & _I_RX1:
                     self._load_rx(1, frame, hit)  # rollover: RXB1's filters are not consulted
                 else:
                     self._overflow(_E_RX1OVR)
             else:
                 self._overflow(_E_RX0OVR)
+        elif hit1 is not None:
+            hit = hit1
+            if not intf & _I_RX1:
+                self._load_rx(1, frame, hit)
+            else:
+                self._overflow(_E_RX1OVR)
         else:
-            rxm1 = (r[_R_RXB1CTRL] >> 5) & 3
-            hit = (
-                2 + self.assumptions.filhit_when_accept_all
-                if rxm1 == 3
-                else self._match(frame, rxm1, 2, 5, masks[1])
-            )
-            if hit is not None:
-                if not intf & _I_RX1:
-                    self._load_rx(1, frame, hit)
-                else:
-                    self._overflow(_E_RX1OVR)
+            return  # no filter took it: nothing changes (the MAB holds its data)
         self._update_int()
         if log.isEnabledFor(FRAME_LOG_LEVEL):
             log.log(FRAME_LOG_LEVEL, "%s RX %s filter %s", self.name, frame, hit)
@@ -901,22 +967,11 @@ class Mcp2515:
     def _load_rx(self, n: int, frame: CanFrame, hit: int) -> None:
         r = self._r
         base = RX_BASES[n]
-        ident = frame.arbitration_id
-        dlc = frame.wire_dlc
-        if frame.is_extended:
-            r[base + SIDH : base + D0] = bytes(
-                (
-                    ident >> 21,
-                    ((ident >> 18) & 0x07) << 5 | SIDL_EXIDE | (ident >> 16) & 0x03,
-                    (ident >> 8) & 0xFF,
-                    ident & 0xFF,
-                    dlc | (DLC_RTR if frame.is_remote else 0),
-                )
-            )
-        else:
-            r[base + SIDH : base + D0] = bytes(
-                (ident >> 3, (ident & 0x07) << 5 | (SIDL_SRR if frame.is_remote else 0), 0, 0, dlc)
-            )
+        cached_frame, header = _LAST_RX_HEADER[0]
+        if cached_frame is not frame:  # the other receivers of the same frame reuse its image
+            header = _rx_header(frame)
+            _LAST_RX_HEADER[0] = (frame, header)  # one atomic store of the pair
+        r[base + SIDH : base + D0] = header
         r[base + D0 : base + D0 + 8] = self._mab
         rtr = _RX_RXRTR if frame.is_remote else 0
         if n == 0:
