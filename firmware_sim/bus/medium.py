@@ -826,6 +826,10 @@ class CanMedium:
     :param stuffing: how frame lengths count stuff bits (exact by default).
     :param bitrate_tolerance: relative bit-time mismatch a node may have and still follow.
     :param epoch_s: added to clock time for the timestamps of messages given to listeners.
+
+    Not thread-safe: attach, send and inject from the clock's thread (on a
+    :class:`~firmware_sim.runtime.RealTimeClock`, other threads hand work over with
+    ``call_soon_threadsafe``).
     """
 
     def __init__(

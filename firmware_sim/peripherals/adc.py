@@ -38,6 +38,7 @@ class Adc:
         self._scale = self.full_scale / vref_v
         self._sources: list[AnalogSource | None] = [None] * channel_count
         self._warned: set[int] = set()
+        self._plans: dict[tuple[int, ...], tuple[AnalogSource, ...]] = {}
         self.powered = False
         self.conversions = 0
 
@@ -50,6 +51,7 @@ class Adc:
         """Wire an analog source (volts) to input ``channel``."""
         self._check(channel)
         self._sources[channel] = source
+        self._plans.clear()
 
     def volts_per_code(self) -> float:
         """One LSB in volts."""
@@ -80,13 +82,20 @@ class Adc:
         """Convert a regular sequence of channels in order (one scan, as DMA would collect it)."""
         if not self.powered:
             raise PeripheralUnpowered("ADC scan started while the board is unpowered")
-        sources = self._sources
-        if any(not 0 <= ch < len(sources) or sources[ch] is None for ch in sequence):
-            return [self.convert(ch) for ch in sequence]
+        # The sources of a sequence are looked up once and kept (a board scans the same one or
+        # two sequences every millisecond); :meth:`connect` forgets them.
+        key = tuple(sequence)
+        plan = self._plans.get(key)
+        if plan is None:
+            sources = self._sources
+            if any(not 0 <= ch < len(sources) or sources[ch] is None for ch in key):
+                return [self.convert(ch) for ch in key]
+            plan = tuple(sources[ch] for ch in key)  # type: ignore[misc]
+            self._plans[key] = plan
         scale, full = self._scale, self.full_scale
         out = []
-        for ch in sequence:
-            code = int(sources[ch]() * scale + 0.5)  # type: ignore[misc]
+        for src in plan:
+            code = int(src() * scale + 0.5)
             out.append(0 if code < 0 else (full if code > full else code))
-        self.conversions += len(sequence)
+        self.conversions += len(plan)
         return out

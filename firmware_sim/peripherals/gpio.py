@@ -52,8 +52,17 @@ class GpioLine:
 
     def pulse(self) -> None:
         """A short high pulse (rising then falling edge at the same instant)."""
-        self.drive(True)
-        self.drive(False)
+        # drive(True); drive(False) inlined: the trigger pulses every line each millisecond.
+        if not self.level:
+            self.level = True
+            self.edges += 1
+            for h in self._rising:
+                h()
+        if self.level:
+            self.level = False
+            self.edges += 1
+            for h in self._falling:
+                h()
 
 
 class TriggerGenerator:

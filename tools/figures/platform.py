@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from firmware_sim.peripherals import Mcp2515
     from firmware_sim.runtime import VirtualClock
 
-CAN_FRAMES = 24_000
+CAN_FRAMES = 16_000
 CAN_BITRATE = 1_000_000
 LATENCY_RUN_S = 2.5
 

@@ -278,6 +278,8 @@ class DriverStatistics:
 
     tx_queued: int = 0
     tx_done: int = 0
+    """Buffers seen free again: at TXnIF with ``tx_interrupts``, else when READ STATUS shows
+    TXREQ cleared (sent, or aborted)."""
     tx_refused: int = 0
     rx_frames: int = 0
     rx_chip_overflows: int = 0
