@@ -69,8 +69,13 @@ ANGLE_SENSOR_LIMIT_RAD = math.radians(100.0)
 MAX_SPEED_RAD_S = math.radians(1000.0)
 """Highest speed limit accepted (the host link's 1000 °/s)."""
 
-_OVERCURRENT = (FaultBits.OVERCURRENT_J0, FaultBits.OVERCURRENT_J1)
-_OVERTEMP = (FaultBits.OVERTEMP_J0, FaultBits.OVERTEMP_J1)
+_OVERCURRENT_INT = (int(FaultBits.OVERCURRENT_J0), int(FaultBits.OVERCURRENT_J1))
+_OVERTEMP_INT = (int(FaultBits.OVERTEMP_J0), int(FaultBits.OVERTEMP_J1))
+_POSITION_LIMIT_INT = int(FaultBits.POSITION_LIMIT)
+_ANGLE_SENSOR_INT = int(FaultBits.ANGLE_SENSOR)
+_COMM_TIMEOUT_INT = int(FaultBits.COMM_TIMEOUT)
+_JF_OVER_CURRENT = int(JointFault.OVER_CURRENT)
+_JF_OVER_TEMPERATURE = int(JointFault.OVER_TEMPERATURE)
 
 
 class ModeRefused(ValueError):
@@ -187,19 +192,25 @@ class PicoFirmware:
     @property
     def faults(self) -> FaultBits:
         """The board's fault flags, in the host link's bits."""
-        out = FaultBits.NONE
+        return FaultBits(self.fault_bits())
+
+    def fault_bits(self) -> int:
+        """:attr:`faults` as a plain int (what the SPI status byte carries, built every
+        millisecond: int operations instead of enum-flag ones, which cost about 1 µs each)."""
+        out = 0
         for j, prot in enumerate(self.protection):
-            if prot.faults & JointFault.OVER_CURRENT:
-                out |= _OVERCURRENT[j]
-            if prot.faults & JointFault.OVER_TEMPERATURE:
-                out |= _OVERTEMP[j]
+            f = int(prot.faults)
+            if f & _JF_OVER_CURRENT:
+                out |= _OVERCURRENT_INT[j]
+            if f & _JF_OVER_TEMPERATURE:
+                out |= _OVERTEMP_INT[j]
             lim = self.cascades[j].limits
             if not lim.soft_min_rad < self.joints[j].angle_rad < lim.soft_max_rad:
-                out |= FaultBits.POSITION_LIMIT
-        if any(self.sensor_fault):
-            out |= FaultBits.ANGLE_SENSOR
+                out |= _POSITION_LIMIT_INT
+        if self.sensor_fault[0] or self.sensor_fault[1]:
+            out |= _ANGLE_SENSOR_INT
         if self.comm_timeout:
-            out |= FaultBits.COMM_TIMEOUT
+            out |= _COMM_TIMEOUT_INT
         return out
 
     @property

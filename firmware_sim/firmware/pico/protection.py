@@ -30,6 +30,10 @@ class JointFault(enum.IntFlag):
     OVER_TEMPERATURE = 1 << 1
 
 
+_OVER_CURRENT = int(JointFault.OVER_CURRENT)
+_OVER_TEMPERATURE = int(JointFault.OVER_TEMPERATURE)
+
+
 @dataclass(frozen=True)
 class ProtectionLimits:
     """Trip thresholds of one joint (assumptions, see the module docstring)."""
@@ -53,24 +57,24 @@ class JointProtection:
 
     def check(self, current_a: float, current_limit_a: float, temperature_c: float) -> JointFault:
         """One sample: returns the faults that are newly latched (NONE if nothing tripped)."""
+        # Runs every millisecond: the flags are combined as plain ints (an IntFlag operation costs
+        # about a microsecond) and wrapped in a JointFault only when something trips.
         lim = self.limits
-        new = JointFault.NONE
+        new = 0
+        faults = int(self.faults)
         if abs(current_a) > lim.over_current_factor * current_limit_a:
             self._count += 1
-            if self._count >= lim.over_current_samples and not (
-                self.faults & JointFault.OVER_CURRENT
-            ):
-                new |= JointFault.OVER_CURRENT
+            if self._count >= lim.over_current_samples and not faults & _OVER_CURRENT:
+                new = _OVER_CURRENT
         else:
             self._count = 0
-        if temperature_c > lim.over_temperature_c and not (
-            self.faults & JointFault.OVER_TEMPERATURE
-        ):
-            new |= JointFault.OVER_TEMPERATURE
+        if temperature_c > lim.over_temperature_c and not faults & _OVER_TEMPERATURE:
+            new |= _OVER_TEMPERATURE
         if new:
-            self.faults |= new
+            self.faults = JointFault(faults | new)
             self.trips += 1
-        return new
+            return JointFault(new)
+        return JointFault.NONE
 
     def clear(self, temperature_c: float) -> JointFault:
         """Clear what may be cleared now; returns the faults that stay latched."""

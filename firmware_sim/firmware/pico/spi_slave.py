@@ -84,13 +84,16 @@ class PicoSpiSlave:
         self.last_refusal = ""
         self._last_key = b""
         self._last_command: PicoCommand | None = None
+        self._last_decoded: (
+            tuple[PicoCommand, tuple[PalmJointRequest, PalmJointRequest], int] | None
+        ) = None
 
     # -- the status the pico prepares ---------------------------------------------------------
     def status_bytes(self) -> bytes:
         """The :data:`TRANSFER_SIZE` status bytes as they would be shifted out now."""
         fw = self.firmware
         raw: list[int] = [self.seq, self.ack_seq, int(fw.state), min(self.crc_errors, 255)]
-        raw.append(int(fw.faults))
+        raw.append(fw.fault_bits())
         for j in (0, 1):
             s = fw.joints[j]
             raw.append(
@@ -155,13 +158,20 @@ class PicoSpiSlave:
             self._last_command = cmd
 
     def _carry_out(self, cmd: PicoCommand, seq: int, sync_time_us: int) -> bool:
+        # The SI requests and the flag bits of the last command are kept: the master repeats one
+        # command every millisecond, and enum-flag tests cost about a microsecond each.
+        cached = self._last_decoded
+        if cached is None or cached[0] is not cmd:
+            cached = (cmd, (_request(cmd.joints[0]), _request(cmd.joints[1])), int(cmd.flags))
+            self._last_decoded = cached
+        flags = cached[2]
         try:
             self.firmware.command(
-                (_request(cmd.joints[0]), _request(cmd.joints[1])),
-                enable=bool(cmd.flags & CommandFlags.ENABLE),
-                stop=bool(cmd.flags & CommandFlags.STOP),
-                clear_faults=bool(cmd.flags & CommandFlags.CLEAR_FAULTS),
-                tare=bool(cmd.flags & CommandFlags.TARE),
+                cached[1],
+                enable=bool(flags & _ENABLE),
+                stop=bool(flags & _STOP),
+                clear_faults=bool(flags & _CLEAR_FAULTS),
+                tare=bool(flags & _TARE),
                 sync_time_us=sync_time_us,
             )
         except (ModeRefused, TargetRefused) as exc:
@@ -175,6 +185,12 @@ class PicoSpiSlave:
         self.refused += 1
         self.last_refusal = reason
         log.info("pico SPI: command refused: %s", reason)
+
+
+_ENABLE = int(CommandFlags.ENABLE)
+_STOP = int(CommandFlags.STOP)
+_CLEAR_FAULTS = int(CommandFlags.CLEAR_FAULTS)
+_TARE = int(CommandFlags.TARE)
 
 
 def _request(cmd: PalmJointCommand) -> PalmJointRequest:
