@@ -34,9 +34,13 @@ unit: setup
 # kernel has no SocketCAN; `make vcan-test` runs them inside a VM that has it).
 test: lint typecheck unit
 
+# candump (Debian's can-utils) records the bus in the two-process test; vcan-run --setup installs
+# qemu and fetches Debian's kernel once per machine.
 vcan-test: setup
+	command -v candump >/dev/null || { apt-get update -qq && apt-get install -y -qq can-utils; }
 	$(VCAN_RUN) --setup
-	$(VCAN_RUN) --rw "$(CURDIR)" --timeout 900 -- $(CURDIR)/$(PY) -m pytest -p no:cacheprovider -m vcan -v tests
+	$(VCAN_RUN) --rw "$(CURDIR)" --timeout 900 -- \
+		$(CURDIR)/$(PY) -m pytest -p no:cacheprovider -m vcan -v tests/platform
 
 # The main job: the emulated hand (dorahand-sim in its own process) plus a short scripted grasp
 # through the SDK over TCP, printing live state.
