@@ -62,14 +62,16 @@ class BenchMaster:
     # ---- sending ----
     def send(self, name: str, signals: dict[str, float], node: int | None = None) -> None:
         arb, data = can.encode(name, signals, node)
+        self.send_raw(arb, data)
+
+    def send_raw(self, arbitration_id: int, data: bytes) -> None:
+        """Send one frame, waiting (as a master's TX queue would) while the driver has no TX
+        buffer that keeps the frames of one priority in order."""
         for _ in range(50):
-            if self.driver.send(CanFrame(arb, data)):
+            if self.driver.send(CanFrame(arbitration_id, data)):
                 return
             self.clock.advance(0.0005)
         raise AssertionError("master TX buffers stuck")
-
-    def send_raw(self, arbitration_id: int, data: bytes) -> None:
-        assert self.driver.send(CanFrame(arbitration_id, data))
 
     def start_sync(self, rate_hz: float = 100.0) -> None:
         def sync() -> None:

@@ -176,3 +176,31 @@ def test_any_frame_survives_driver_chip_chip_driver(frames: list[CanFrame]) -> N
         assert a.driver.send(frame)
         clock.advance(0.0003)
     assert list(iter(b.driver.receive, None)) == frames
+
+
+@pytest.mark.parametrize("tx_interrupts", [False, True])
+def test_a_queued_burst_survives_bus_errors_with_no_buffer_loaded_while_pending(
+    tx_interrupts: bool, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A firmware TX queue of 20 frames fed through the three TX buffers, with CRC errors (error
+    frames, MERR interrupts) in the middle: every frame arrives once, in order, and the driver
+    never loads a buffer whose TXREQ is set (the chip would keep the old frame: one lost)."""
+    clock = VirtualClock(seed=1)
+    medium = CanMedium(clock, bitrate=500_000)
+    a = make_board(clock, "a", tx_interrupts=tx_interrupts)
+    b = make_board(clock, "b")
+    medium.attach(a.chip)
+    medium.attach(b.chip)
+    medium.faults.corrupt(lambda f: f.data[0] in (2, 7, 8), sender="a", count=3)
+    queue = [CanFrame(0x120, bytes([k])) for k in range(20)]
+    caplog.set_level("WARNING", logger="firmware_sim.peripherals.mcp2515")
+    for _ in range(400):
+        while queue and a.driver.send(queue[0]):
+            queue.pop(0)
+        clock.advance(0.0001)
+    assert not queue
+    got = [f.data[0] for f in iter(b.driver.receive, None)]
+    assert got == list(range(20))
+    assert not [r for r in caplog.records if "TXREQ" in r.getMessage()]
+    assert a.driver.tx_pending() == 0
+    assert a.driver.stats.tx_done == a.driver.stats.tx_queued == 20

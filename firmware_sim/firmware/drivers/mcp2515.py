@@ -75,6 +75,19 @@ _RXB0_BUKT = 0x04
 _CNF2_BTLMODE, _CNF2_SAM = 0x80, 0x40
 _STATUS_TXREQ = (0x04, 0x10, 0x40)
 
+_STATUS_TXIF = (0x08, 0x20, 0x80)
+"""TX0IF, TX1IF, TX2IF in the READ STATUS byte (DS Figure 12-8)."""
+
+
+def _status_tx_flags(status: int) -> int:
+    """The TXnIF bits of a READ STATUS byte, as CANINTF bits."""
+    return (
+        (_INT_TX[0] if status & _STATUS_TXIF[0] else 0)
+        | (_INT_TX[1] if status & _STATUS_TXIF[1] else 0)
+        | (_INT_TX[2] if status & _STATUS_TXIF[2] else 0)
+    )
+
+
 _READ_CANINTF_EFLG = bytes((_READ, _CANINTF, 0, 0))
 _READ_RX_FRAMES = (bytes((_READ_RX[0],)) + bytes(13), bytes((_READ_RX[1],)) + bytes(13))
 _RTS_BYTES = tuple(bytes((op,)) for op in _RTS)
@@ -563,10 +576,18 @@ class Mcp2515Driver:
     def _refresh_tx_state(self) -> None:
         status = self.read_status()
         busy = self._busy
+        stale = 0
         for n in range(3):
             if busy[n] and not status & _STATUS_TXREQ[n]:
                 busy[n] = False
                 self.stats.tx_done += 1
+                stale |= _INT_TX[n]
+        stale &= self._cleared & _status_tx_flags(status)
+        if stale:
+            # TX interrupts on, and READ STATUS saw these frames sent before the ISR did: clear
+            # their TXnIF now, so that the ISR does not take the flag for the next frame loaded
+            # into the same buffer (and free that buffer while its TXREQ is set).
+            self._modify(_CANINTF, stale, 0)
 
     def tx_pending(self) -> int:
         """Number of TX buffers still waiting to be sent (READ STATUS)."""
@@ -656,10 +677,14 @@ class Mcp2515Driver:
                 self._fetch(1)
             clear = intf & self._cleared
             if clear:
-                if intf & _INT_TX_ANY:
+                # Only TXnIF flags this driver enabled and clears say "sent": with TX interrupts
+                # off the chip still sets TXnIF, and nobody clears it, so an old flag would book a
+                # buffer that was loaded again since as free — the next send() would load it while
+                # TXREQ is set and the pending frame would be lost.
+                if clear & _INT_TX_ANY:
                     busy = self._busy
                     for n in range(3):
-                        if intf & _INT_TX[n]:
+                        if clear & _INT_TX[n] and busy[n]:
                             busy[n] = False
                             stats.tx_done += 1
                 if intf & _INT_MERR:
