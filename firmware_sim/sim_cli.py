@@ -7,7 +7,9 @@
     dorahand-sim --no-pty --tcp 0.0.0.0:2020      # other machines may connect (asked for)
     dorahand-sim --can-log run.blf --seed 7 --unplug 3
 
-It prints one line when ready, with the URLs a host uses::
+It prints one line when ready — once the palm board answers and every plugged finger is
+operational, so a host that connects on that line finds a working hand — with the URLs a host
+uses::
 
     dorahand-sim ready: 3F hand, tcp://127.0.0.1:2020 serial:///dev/pts/7 (pid 1234)
 
@@ -23,13 +25,28 @@ import os
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from firmware_sim.assembly.variants import VARIANTS, ConfigError, HandConfig
 from firmware_sim.hostlink import DEFAULT_PORT, is_loopback, parse_host_port
 
+if TYPE_CHECKING:
+    from firmware_sim.assembly.hand import VirtualHand
+
 log = logging.getLogger("dorahand-sim")
+
+READY_TIMEOUT_S = 5.0
+"""How long (wall clock) the ready line waits for the palm board and the plugged fingers to come
+up, s. A finger needs about 0.1 s (50 ms debounce, 10 ms soft start, its boot-up frame; the
+hot-swap machine gives it 500 ms before FAULT, docs/emulator.md); 5 s covers a loaded machine. On
+expiry the line is printed anyway, after a warning naming each slot that is not up and its state
+(the hand keeps serving: a user may be testing exactly that)."""
+
+READY_POLL_S = 0.01
+"""Polling period of the readiness check, s."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -139,6 +156,29 @@ def config_from_args(args: argparse.Namespace) -> HandConfig:
     return cfg
 
 
+def wait_until_operational(
+    hand: VirtualHand, config: HandConfig, timeout_s: float = READY_TIMEOUT_S
+) -> list[str]:
+    """Wait until the palm board answers and every plugged finger is operational.
+
+    :returns: what is still not up when ``timeout_s`` (wall clock) ran out, one phrase per board
+        (``"slot 2: BOOTING"``, ``"the palm board: silent"``); empty when all came up.
+    """
+    wanted = set(config.plugged_slots)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        operational = set(hand.operational_slots())
+        palm_up = bool(hand.call(hand.firmware.present_mask) & 1)
+        if hand.clock_error is not None or (palm_up and wanted <= operational):
+            return []
+        if time.monotonic() >= deadline:
+            missing = [f"slot {s}: {hand.slot_state(s).name}" for s in sorted(wanted - operational)]
+            if not palm_up:
+                missing.insert(0, "the palm board: silent")
+            return missing
+        time.sleep(READY_POLL_S)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the emulator until SIGINT or SIGTERM. Returns the exit status."""
     parser = build_parser()
@@ -190,6 +230,14 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    not_up = wait_until_operational(hand, config)
+    if not_up:
+        print(
+            f"dorahand-sim: not operational after {READY_TIMEOUT_S:g} s: {'; '.join(not_up)} "
+            "(serving anyway)",
+            file=sys.stderr,
+            flush=True,
+        )
     urls = " ".join(hand.urls.values())
     extra = ""
     if hand.pty_server is not None and args.pty_link:

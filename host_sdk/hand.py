@@ -382,6 +382,7 @@ class Lease:
         """This client's role: HOLDER, OTHER (someone else holds it) or NONE (nobody)."""
         self.holder: str = ""
         """The holder's client name as last reported ('' if unknown or nobody)."""
+        self._releasing = False
 
     @property
     def held(self) -> bool:
@@ -406,7 +407,13 @@ class Lease:
         if not self.held:
             return
         self._hand._disarm_watchdog()
-        self._hand._request(m.LeaseRelease(), "lease release")
+        # The hand announces the release (LeaseChanged, role NONE) before it acks it: that
+        # announcement is this client's own doing, not a take-over.
+        self._releasing = True
+        try:
+            self._hand._request(m.LeaseRelease(), "lease release")
+        finally:
+            self._releasing = False
         self.role = LeaseRole.NONE
         self.holder = ""
 
@@ -550,6 +557,20 @@ class Hand:
         except BaseException:
             hand.close()
             raise
+        try:
+            hand.wait_until_ready(timeout)
+        except WaitTimeout:
+            last = hand.last_state
+            if last is None:
+                log.warning("connected to %s, but no state came within %g s", hand.url, timeout)
+            else:
+                booting = sorted(set(last.fingers_present) - set(last.fingers_reporting))
+                log.warning(
+                    "connected to %s, but %s did not come up within %g s",
+                    hand.url,
+                    ", ".join(booting),
+                    timeout,
+                )
         return hand
 
     def _hello(self, timeout: float) -> None:
@@ -690,6 +711,23 @@ class Hand:
                     raise WaitTimeout("a first state from the hand", timeout)
                 self._state_cond.wait(remaining)
             return self._last_state
+
+    def wait_until_ready(self, timeout: float = DEFAULT_HELLO_TIMEOUT_S) -> HandState:
+        """Wait until every board the hand detects is up and in its state stream.
+
+        A finger just plugged in is *present* (detected, being powered, booting) for about
+        0.1 s before it is operational (docs/emulator.md, hot swap); meanwhile the hand refuses
+        commands to it (``FINGER_ABSENT``, "is booting"). :meth:`connect` calls this, so a
+        script that connects right after a finger was plugged in finds it working.
+
+        :raises WaitTimeout: a present board did not report within ``timeout`` s (or no state
+            came at all).
+        """
+        return self.wait_for(
+            lambda s: set(s.fingers_present) <= set(s.fingers_reporting),
+            timeout,
+            "every present board to report",
+        )
 
     def states(self, timeout: float | None = None) -> Iterator[HandState]:
         """Iterate over new states as they arrive (blocking); ends when the hand is closed.
@@ -1411,8 +1449,12 @@ class Hand:
             was_holder = self.lease.held
             self.lease.role = msg.role
             self.lease.holder = msg.holder
-            if was_holder and msg.role is not LeaseRole.HOLDER:
-                log.warning("control of the hand was taken over by %s", msg.holder or "another")
+            if was_holder and msg.role is LeaseRole.OTHER:
+                log.warning(
+                    "control of the hand was taken over by %s", msg.holder or "another client"
+                )
+            elif was_holder and msg.role is LeaseRole.NONE and not self.lease._releasing:
+                log.warning("the hand freed this client's control lease")
         elif isinstance(msg, m.FingerJoined):
             self._present_mask |= 1 << msg.slot
         elif isinstance(msg, m.FingerLeft):
