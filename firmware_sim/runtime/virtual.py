@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import heapq
 
-from firmware_sim.runtime.clock import Clock, seconds_to_ns
+from firmware_sim.runtime.clock import NS_PER_S, Clock, seconds_to_ns
 
 
 class ClockReentryError(RuntimeError):
@@ -38,6 +38,12 @@ class VirtualClock(Clock):
     def now_ns(self) -> int:
         """Current simulated time in integer nanoseconds."""
         return self._now_ns
+
+    @property
+    def now(self) -> float:
+        """Current simulated time in seconds (read tens of thousands of times per simulated
+        second: one property instead of two)."""
+        return self._now_ns / NS_PER_S
 
     def advance(self, seconds: float) -> None:
         """Run every scheduled call due up to ``now + seconds`` and move ``now`` there.
@@ -75,15 +81,31 @@ class VirtualClock(Clock):
             )
         self._running = True
         heap = self._heap
+        heappop, heapreplace = heapq.heappop, heapq.heapreplace
         try:
             while heap:
-                due, _prio, _seq, task = heap[0]
+                entry = heap[0]
+                due = entry[0]
                 if due > target_ns:
                     break
-                heapq.heappop(heap)
+                task = entry[3]
                 if task.cancelled:
+                    heappop(heap)
                     continue
-                self._reschedule(task)
+                period = task.period_ns
+                if period is None:
+                    heappop(heap)
+                    task.next_due_ns = None
+                else:
+                    # _reschedule inlined, with one heapreplace (one sift) instead of a pop and a
+                    # push: about a dozen periodic tasks fall due every simulated millisecond.
+                    # The heap's order is total (due, priority, seq), so what runs next is the
+                    # same whatever the heap's layout.
+                    tick = task.tick + 1
+                    task.tick = tick
+                    nxt = task.phase_ns + tick * period
+                    task.next_due_ns = nxt
+                    heapreplace(heap, (nxt, entry[1], entry[2], task))
                 self._now_ns = due
                 task.runs += 1
                 task.callback()
