@@ -1,21 +1,29 @@
-"""Every ```python block of docs/sdk.md runs, with URL bound to a hand.
+"""Every ```python block of docs/sdk.md runs against the real emulator, with URL bound to it.
 
-The hand is FakeHandPeer (the SDK's test double of the host link) until the emulator's main board
-serves the link (dorahand-sim); then these run against the emulator too.
+Each example gets a freshly powered emulated 3F hand (:class:`tests.sdk.emulator.PacedHand`,
+over TCP), as a reader trying one snippet on a hand would: the examples stand on their own and
+one that drives joints in current mode does not leave its state to the next.
 """
 
 from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from tests.sdk.fake_hand_peer import FakeHandPeer
+from tests.sdk.emulator import PacedHand
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "sdk.md"
 BLOCKS = re.findall(r"```python\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)
+
+
+@pytest.fixture
+def emulator() -> Iterator[PacedHand]:
+    with PacedHand("3f", seed=5, tcp="127.0.0.1:0", pty=False) as hand:
+        yield hand
 
 
 def test_the_guide_has_examples() -> None:
@@ -23,8 +31,10 @@ def test_the_guide_has_examples() -> None:
 
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_example_runs(index: int, peer: FakeHandPeer, tmp_path: Path, monkeypatch) -> None:
+def test_example_runs(
+    index: int, emulator: PacedHand, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     code = compile(BLOCKS[index], f"docs/sdk.md example {index + 1}", "exec")
-    exec(code, {"URL": peer.url, "__name__": f"sdk_md_{index}"})
+    exec(code, {"URL": emulator.urls["tcp"], "__name__": f"sdk_md_{index}"})
     assert os.getcwd() == str(tmp_path)
