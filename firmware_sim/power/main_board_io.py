@@ -19,6 +19,8 @@ ADCs (seed 3.3.2); the main board's MCU is taken to be the same kind."""
 ADC_VREF_V = 3.3
 """ADC reference voltage (and top of the detection divider). Assumption (a 3.3 V MCU)."""
 
+_NOISE_BLOCK = 1024
+
 ADC_NOISE_V = 0.003
 """RMS input noise of a detection reading, in V (about one LSB). Assumption."""
 
@@ -38,6 +40,8 @@ class DetectionAdc:
         noise_v: float = ADC_NOISE_V,
     ) -> None:
         self._rng = rng
+        self._normals: list[float] = []
+        self._next = 0
         self.bits = bits
         self.vref_v = vref_v
         self.noise_v = noise_v
@@ -45,9 +49,19 @@ class DetectionAdc:
 
     def convert(self, volts: float) -> int:
         """One conversion of ``volts`` → code 0…full scale (clipped; noise added)."""
-        v = volts + (float(self._rng.normal(0.0, self.noise_v)) if self.noise_v > 0 else 0.0)
-        code = round(v / self.vref_v * self.full_scale)
-        return min(self.full_scale, max(0, code))
+        if self.noise_v > 0:
+            # Standard normals are drawn from the generator in blocks (one numpy call per 1024
+            # readings instead of one per reading, three readings a millisecond): the values are
+            # exactly those of one ``normal(0, noise_v)`` call per reading.
+            i = self._next
+            if i >= len(self._normals):
+                self._normals = self._rng.standard_normal(_NOISE_BLOCK).tolist()
+                i = 0
+            self._next = i + 1
+            volts += self.noise_v * self._normals[i]
+        code = round(volts / self.vref_v * self.full_scale)
+        full = self.full_scale
+        return full if code > full else (0 if code < 0 else code)
 
     def to_volts(self, code: int) -> float:
         """What the firmware's driver makes of a code, in V."""
