@@ -36,7 +36,8 @@ import itertools
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from typing import NamedTuple
 
 from firmware_sim.bus.frame import CanFrame
 from firmware_sim.firmware.control import AlphaBetaTracker, ControlMode, JointCascade, JointLimits
@@ -179,11 +180,14 @@ class _Counters:
     frames_out: int = 0
 
 
-@dataclass(order=True)
-class _Tx:
+class _Tx(NamedTuple):
+    """A queued frame, ordered by (id, queue order) as CAN arbitration would send it. A tuple,
+    so that the heap compares in C (an ``order=True`` dataclass compares in Python); ``seq`` is
+    unique, so ``data`` is never compared."""
+
     arbitration_id: int
     seq: int
-    data: bytes = field(compare=False)
+    data: bytes
 
 
 class FingerFirmware:
