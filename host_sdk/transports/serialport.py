@@ -79,17 +79,30 @@ class SerialTransport(Transport):
         self._wake_r = self._wake_w = -1
 
     def _write(self, data: bytes) -> None:
-        assert self._port is not None
-        self._port.write(data)
+        port = self._port
+        if port is None or not port.is_open:
+            raise OSError(errno.EBADF, "the serial port is closed")
+        try:
+            port.write(data)
+        except TypeError as exc:
+            # pyserial's write selects on its fd; a close() on another thread (the heartbeat
+            # racing Hand.close) makes that None, which select rejects with a TypeError.
+            raise OSError(errno.EBADF, "the serial port was closed during the write") from exc
 
     def _read(self, max_bytes: int, timeout_s: float | None) -> bytes | None:
         port = self._port
         if port is None or self._wake_r < 0:
             return None
-        ready, _, _ = select.select([port.fileno(), self._wake_r], [], [], timeout_s)
-        if self._wake_r in ready or not self.is_open:
+        try:
+            ready, _, _ = select.select([port.fileno(), self._wake_r], [], [], timeout_s)
+            if self._wake_r in ready or not self.is_open:
+                return None
+            if not ready:
+                return b""
+            # Readable: data, or a hang-up that pyserial reports as SerialException (an OSError).
+            return bytes(port.read(min(max(port.in_waiting, 1), max_bytes)))
+        except TypeError:
+            # closed on another thread meanwhile: pyserial's fd became None
+            if port.is_open and self.is_open:
+                raise
             return None
-        if not ready:
-            return b""
-        # Readable: data, or a hang-up that pyserial reports as SerialException (an OSError).
-        return bytes(port.read(min(max(port.in_waiting, 1), max_bytes)))
