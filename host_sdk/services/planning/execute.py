@@ -41,6 +41,7 @@ class HandLike(Protocol):
     def move(
         self,
         targets_deg: Mapping[str, float],
+        *,
         speed_dps: float | None = None,
         wait: bool = True,
         timeout: float | None = None,
