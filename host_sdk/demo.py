@@ -121,6 +121,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
     print(f"demo done: {result.states} states, peak grasp force {result.peak_force_mn:.0f} mN")
+    if result.peak_force_mn < 1.0:
+        print("demo: no object between the fingers (the emulator has none here): closed on air")
     return 0
 
 
