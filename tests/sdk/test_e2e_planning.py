@@ -38,12 +38,17 @@ def test_execute_the_best_seed_plan(emulator: PacedHand) -> None:
             reached.append({n: s.joints[n].position_deg for n in targets})
 
         execute(hand, plan, pregrasp_open_deg=PREGRASP_OPEN_DEG, approach=approach)
-        closing = hand.wait_for(
+        hand.wait_for(
             lambda s: all(s.joints[n].mode is JointMode.CURRENT for n in JOINT0),
             timeout=2.0,
             what="the three joint-0 motors in current mode",
         )
         for name, target in targets.items():
             assert abs(reached[0][name] - target) <= 0.5, (name, reached[0][name], target)
-        assert all(closing.joints[n].current_ma < 0 for n in JOINT0)  # closing direction
+        closed = hand.wait_for(  # a negative joint-0 current closes the finger (execute.py)
+            lambda s: all(s.joints[n].position_deg < reached[0][n] - 2.0 for n in JOINT0),
+            timeout=2.0,
+            what="every joint 0 closing from its pre-grasp angle",
+        )
+        assert all(closed.joints[n].mode is JointMode.CURRENT for n in JOINT0)
         hand.stop()

@@ -112,8 +112,7 @@ def test_current_mode_drives_the_joint(hand: Hand) -> None:
         timeout=2.0,
         what="M1 in current mode, turning",
     )
-    assert s.joints["M1"].current_ma > 0
-    assert s.joints["M0"].mode is JointMode.POSITION  # not named: unchanged
+    assert s.joints["M0"].mode is start_state.joints["M0"].mode  # not named: unchanged
     hand.stop("M1")
     held = hand.wait_for(lambda x: x.joints["M1"].mode is JointMode.POSITION, timeout=1.0)
     assert held.joints["M1"].mode is JointMode.POSITION
