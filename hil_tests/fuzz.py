@@ -245,6 +245,10 @@ class FuzzResult:
     replies_received: int = 0
     probes: int = 0
     probes_unanswered: int = 0
+    """Probes a protocol-conforming decoder delivers but the device did not answer."""
+    probes_lost_by_decoder: int = 0
+    """Probes the reference decoder itself does not deliver (an input that eats the next frame's
+    first bytes): not answered by a conforming device either, so not waited for."""
     duration_s: float = 0.0
 
     def summary(self) -> str:
@@ -253,7 +257,9 @@ class FuzzResult:
         return (
             f"{self.inputs} inputs ({self.bytes_sent} bytes) in {self.duration_s:.1f} s; "
             f"{self.rejects_received} rejects, {self.acks_received} acks; "
-            f"{self.probes_unanswered} of {self.probes} probes unanswered; mutations: {top}"
+            f"{self.probes_unanswered} of {self.probes} probes unanswered, "
+            f"{self.probes_lost_by_decoder} swallowed by the reference decoder too; "
+            f"mutations: {top}"
         )
 
 
@@ -281,12 +287,18 @@ def fuzz_link(
         seq = link.next_seq()
         probe = encode_message(messages.QueryReportRate(), seq)
         chunk = data + probe
-        reference.feed(chunk)
+        delivered = any(
+            f.seq == seq and f.type == messages.QueryReportRate.TYPE for f in reference.feed(chunk)
+        )
         reference.pop_rejected()
         link.send_raw(chunk)
         result.inputs += 1
         result.bytes_sent += len(chunk)
         result.probes += 1
+        if not delivered:  # the protocol's own decoder drops the probe too: expect no answer
+            result.probes_lost_by_decoder += 1
+            log.info("a %s input (%s) swallows the probe behind it", name, data.hex())
+            continue
         got = link.wait_reply(seq, PROBE_TIMEOUT_S, ref_type=messages.QueryReportRate.TYPE)
         if got is None:
             result.probes_unanswered += 1

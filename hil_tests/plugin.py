@@ -27,6 +27,9 @@ Fixtures:
 * ``emulated_hand`` — the running :class:`hil_tests.emulator.EmulatedHand` (skips against an
   external hand), for tests that look inside it (error counters, sessions).
 
+Under pytest-xdist the plugin runs every test that uses its emulator on one worker (it turns
+``--dist load`` into ``loadgroup``, the same for all other tests): one real-time emulator at a time.
+
 Markers: ``emulator`` (needs the fault API; added automatically to tests that use ``sim``),
 ``vcan`` (needs Linux SocketCAN vcan0; skipped where absent), ``slow`` (a long run). JUnit XML is
 pytest's own ``--junitxml``.
@@ -54,6 +57,9 @@ URL_ENV = "DORAHAND_HAND_URL"
 DEFAULT_VARIANT = "3f"
 METRIC_PREFIX = "hil:"
 """Prefix of the JUnit properties this plugin records (``hil:<metric name>``)."""
+
+XDIST_GROUP = "dorahand-emulator"
+"""The xdist group of every test that uses the plugin's emulator (they share one worker)."""
 
 HIL_FIXTURES = frozenset({"hand", "sim", "hand_url", "hand_variant", "emulated_hand"})
 """Fixtures that make a test a HIL test (counted in the summary)."""
@@ -145,6 +151,11 @@ def pytest_configure(config: pytest.Config) -> None:
     )
     config.stash[RUN_KEY] = run
     config.pluginmanager.register(HilReporter(run), "dorahand-hil-reporter")
+    # One real-time emulator at a time: under pytest-xdist every HIL test goes to one worker
+    # (``--dist loadgroup``, the same as ``load`` for every other test). Two emulators on two
+    # cores, beside the unit tests, would miss most of their 1 kHz ticks.
+    if getattr(config.option, "dist", "no") == "load" and not hasattr(config, "workerinput"):
+        config.option.dist = "loadgroup"
 
 
 def vcan_available(channel: str = "vcan0") -> bool:
@@ -181,6 +192,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if _uses_plugin_fixtures(item) or item.get_closest_marker("emulator"):
             item.user_properties.append((f"{METRIC_PREFIX}target", run.describe()))
+            if not run.external:
+                item.add_marker(pytest.mark.xdist_group(XDIST_GROUP))
         if "sim" in getattr(item, "fixturenames", ()) and not item.get_closest_marker("emulator"):
             item.add_marker(pytest.mark.emulator)
         if run.external and item.get_closest_marker("emulator"):

@@ -15,7 +15,7 @@ from protocol.host import CanErrorState, FaultBits
 CORRUPTED_FRAMES = 40
 """Each corrupted transmission adds 8 to the sender's TEC: 16 reach error-passive, 32 bus-off."""
 
-EVENT_TIMEOUT_S = 3.0
+EVENT_TIMEOUT_S = 6.0
 
 
 @pytest.mark.xfail(
@@ -66,5 +66,5 @@ def test_error_passive_bus_off_and_recovery(hand, sim, emulated_hand, hil_metric
     assert CanErrorState.ERROR_PASSIVE in seen, f"no ERROR_PASSIVE before bus-off: {seen}"
     assert seen.index(CanErrorState.ERROR_PASSIVE) < seen.index(CanErrorState.BUS_OFF)
     assert recovered is not None
-    hand.move({"R0": 15.0}, wait=True, timeout=4.0)
+    hand.move({"R0": 15.0}, wait=True, timeout=8.0)
     settle(hand, ["R0"], timeout=3.0)

@@ -16,7 +16,7 @@ from hil_tests.helpers import EMULATOR_CREEP, POSITION_PRECISION_DEG, SLOTS, Rec
 from host_sdk.errors import CommandRejected, FingerNotPresent
 from host_sdk.events import EventKind
 
-EVENT_TIMEOUT_S = 3.0
+EVENT_TIMEOUT_S = 6.0
 """Detection debounce, soft-start and boot take well under a second of hand time (assumption of
 the emulator: seed gives no figure); the margin is for a loaded machine."""
 
@@ -26,8 +26,8 @@ HOLD_DEG = {"L0": 20.0, "L1": 10.0, "R0": 20.0, "R1": 10.0}
 
 def _hold_others(hand) -> dict[str, float]:
     targets = {j: v for j, v in HOLD_DEG.items() if j in {s.alias for s in hand.layout.joints}}
-    hand.move(targets, wait=True, timeout=4.0, tolerance_deg=0.3)
-    settle(hand, targets, timeout=4.0)
+    hand.move(targets, wait=True, timeout=8.0, tolerance_deg=0.3)
+    settle(hand, targets, timeout=8.0)
     return targets
 
 
@@ -67,7 +67,7 @@ def test_unplug_during_motion_and_replug(hand, sim, target_slot, hil_metric) -> 
     hand.wait_for(
         lambda s: all(j in s.joints for j in moved), EVENT_TIMEOUT_S, "the finger's state"
     )
-    hand.move(moved, wait=True, timeout=4.0, tolerance_deg=0.5)
+    hand.move(moved, wait=True, timeout=8.0, tolerance_deg=0.5)
     trace = rec.stop()
     assert joined.timestamp_s is not None and left.timestamp_s is not None
     hil_metric("unplug → FingerLeft → FingerJoined", joined.timestamp_s - left.timestamp_s, "s")

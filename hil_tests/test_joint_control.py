@@ -41,12 +41,12 @@ SPEED_MOVE_DEG = (-30.0, 30.0)
 CURRENT_TARGET_MA = {0: 200.0, 1: 150.0}
 """Current targets by joint index, well inside the 700 / 400 mA limits (hand-spec §2)."""
 
-STALL_TIMEOUT_S = 6.0
+STALL_TIMEOUT_S = 10.0
 
 OBSTACLE_AT_DEG = 20.0
 """Where the object for the current and force tests touches the finger, ° of both joints."""
 
-FORCE_SETTLE_S = 6.0
+FORCE_SETTLE_S = 10.0
 """How long the force loop may take to come within its tolerance after contact, s."""
 
 
@@ -60,7 +60,7 @@ def test_position_accuracy(hand, finger, hil_metric) -> None:
     errors: dict[str, float] = {}
     for target in TARGETS_DEG:
         hand.move(dict.fromkeys(joints, target), speed_dps=JOINT_SPEED_DPS)
-        settle(hand, joints, timeout=4.0)
+        settle(hand, joints, timeout=8.0)
         got = mean_positions(hand, joints)
         for j in joints:
             errors[j] = max(errors.get(j, 0.0), abs(got[j] - target))
@@ -79,9 +79,9 @@ def test_joint_speed(hand, finger, hil_metric) -> None:
         pytest.skip(f"the {hand.product_type} hand has no {finger} joints")
     start, end = SPEED_MOVE_DEG
     hand.move(dict.fromkeys(joints, start), speed_dps=JOINT_SPEED_DPS)
-    settle(hand, joints, span_deg=0.2, timeout=4.0)
+    settle(hand, joints, span_deg=0.2, timeout=8.0)
     rec = Recorder(hand)
-    hand.move(dict.fromkeys(joints, end), wait=True, tolerance_deg=1.0, timeout=4.0)
+    hand.move(dict.fromkeys(joints, end), wait=True, tolerance_deg=1.0, timeout=8.0)
     trace = rec.stop()
     speeds = {j: fitted_speed(trace.positions(j), start + 10, end - 10) for j in joints}
     for j, v in speeds.items():
@@ -107,7 +107,7 @@ def test_current_tracking(hand, sim, emulated_hand, joint, hil_metric) -> None:
     index = int(joint[1])
     other = f"{joint[0]}{1 - index}"
     target = CURRENT_TARGET_MA[index]
-    hand.move({joint: 0.0, other: 0.0}, wait=True, timeout=4.0)
+    hand.move({joint: 0.0, other: 0.0}, wait=True, timeout=8.0)
     touch = [0.0, 0.0]
     touch[index] = math.radians(OBSTACLE_AT_DEG)
     obstacle = SpringObstacle(index, 0.011, touch_angles_rad=(touch[0], touch[1]))
@@ -148,7 +148,7 @@ def test_force_tracking(hand, sim, emulated_hand, finger, hil_metric) -> None:
     j0, j1 = FINGERS[finger]
     module = f"{finger}_distal"
     target_mn = 3000.0
-    hand.move({j0: 0.0, j1: 0.0}, wait=True, timeout=4.0)
+    hand.move({j0: 0.0, j1: 0.0}, wait=True, timeout=8.0)
     obstacle = SpringObstacle(1, 0.011, touch_angles_rad=(0.0, math.radians(OBSTACLE_AT_DEG)))
     plant = sim.finger(slot).plant
     emulated_hand.call(lambda: plant.add_contact_source(obstacle))

@@ -28,7 +28,7 @@ UNDER = 0.6
 PUSH_S = 0.15
 """How long the overload torque is applied, s."""
 
-RECOVERY_TIMEOUT_S = 4.0
+RECOVERY_TIMEOUT_S = 8.0
 
 HOLD = {"L0": 20.0, "L1": 20.0, "R0": 20.0, "R1": 20.0, "M0": 20.0, "M1": 20.0}
 
@@ -44,8 +44,8 @@ def _t_max(joint: int) -> float:
 def test_overload_slips_reports_and_recovers(hand, sim, joint, hil_metric) -> None:
     if hand.product_type != "3F":
         pytest.skip("uses the 3F layout")
-    hand.move(HOLD, wait=True, timeout=4.0, tolerance_deg=0.3)
-    settle(hand, HOLD, timeout=4.0)
+    hand.move(HOLD, wait=True, timeout=8.0, tolerance_deg=0.3)
+    settle(hand, HOLD, timeout=8.0)
     name = f"R{joint}"
     others = {j: v for j, v in HOLD.items() if not j.startswith("R")}
     sibling = f"R{1 - joint}"
@@ -53,7 +53,7 @@ def test_overload_slips_reports_and_recovers(hand, sim, joint, hil_metric) -> No
     time.sleep(0.15)  # the baseline of the joints that stay
     sim.external_torque(2, joint, -OVER * _t_max(joint))  # extension, against the hold
     try:
-        ev = hand.expect_event(EventKind.OVERLOAD, 2.0)
+        ev = hand.expect_event(EventKind.OVERLOAD, 4.0)
         time.sleep(PUSH_S)
     finally:
         sim.external_torque(2, joint, 0.0)
@@ -94,8 +94,8 @@ def test_overload_slips_reports_and_recovers(hand, sim, joint, hil_metric) -> No
 def test_torque_below_t_max_does_not_slip(hand, sim) -> None:
     if hand.product_type != "3F":
         pytest.skip("uses the 3F layout")
-    hand.move(HOLD, wait=True, timeout=4.0, tolerance_deg=0.3)
-    settle(hand, HOLD, timeout=4.0)
+    hand.move(HOLD, wait=True, timeout=8.0, tolerance_deg=0.3)
+    settle(hand, HOLD, timeout=8.0)
     sim.external_torque(1, 0, -UNDER * _t_max(0))
     try:
         time.sleep(0.5)

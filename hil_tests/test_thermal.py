@@ -43,7 +43,7 @@ def test_sustained_current_derates_then_stops(hand, sim, emulated_hand, hil_metr
 
     if "left" not in hand.fingers_present:
         pytest.skip("no left finger")
-    hand.move({"L0": 0.0, "L1": 0.0}, wait=True, timeout=4.0)
+    hand.move({"L0": 0.0, "L1": 0.0}, wait=True, timeout=8.0)
     plant = sim.finger(SLOTS["left"]).plant
     obstacle = SpringObstacle(0, 0.011, touch_angles_rad=(math.radians(20.0), 0.0))
     emulated_hand.call(lambda: plant.add_contact_source(obstacle))
@@ -94,4 +94,4 @@ def test_sustained_current_derates_then_stops(hand, sim, emulated_hand, hil_metr
         3.0,
         "the OVERTEMP flag cleared after cooling",
     )
-    hand.move({"L0": 10.0}, wait=True, timeout=4.0)
+    hand.move({"L0": 10.0}, wait=True, timeout=8.0)
