@@ -423,15 +423,18 @@ class FingerFirmware:
         if self._ticks % SLOW_DIVIDER == 0:
             self._slow_scan()
         forces = self.forces_n
-        cal = self._force_cal
-        alpha = self._force_alpha
-        for ch in range(4):
-            slope, offset = cal[ch]
-            f = forces[ch]
-            forces[ch] = f + (codes[2 + ch] * slope + offset - f) * alpha[ch]
+        (s0, o0), (s1, o1), (s2, o2), (s3, o3) = self._force_cal
+        a0, a1, a2, a3 = self._force_alpha
+        # the four film channels' calibration and IIR filter, unrolled (runs every millisecond)
+        f0, f1, f2, f3 = forces
+        f0 += (codes[2] * s0 + o0 - f0) * a0
+        f1 += (codes[3] * s1 + o1 - f1) * a1
+        f2 += (codes[4] * s2 + o2 - f2) * a2
+        f3 += (codes[5] * s3 + o3 - f3) * a3
+        forces[0], forces[1], forces[2], forces[3] = f0, f1, f2, f3
         j0, j1 = self.joints
-        self._joint_sample(j0, codes[0], forces[0] + forces[1])
-        self._joint_sample(j1, codes[1], forces[2] + forces[3])
+        self._joint_sample(j0, codes[0], f0 + f1)
+        self._joint_sample(j1, codes[1], f2 + f3)
         if self._raised_pending or self.faults != self._faults_sent:
             self._send_fault()
         if hal.can_int():  # an edge the ISR has not finished (e.g. raised inside it)

@@ -425,7 +425,8 @@ class CanMaster:
             self.counters.bad_frames += 1
             log.debug("CAN rx %03x %s dropped: %s", arb_id, data.hex(), exc)
             return
-        log.log(TRACE, "CAN rx %s node %s %s", frame.name, frame.node, frame.signals)
+        if log.isEnabledFor(TRACE):  # one frame per node every few ms: no call when off
+            log.log(TRACE, "CAN rx %s node %s %s", frame.name, frame.node, frame.signals)
         node = frame.node
         if node is None or node == MAIN_NODE:
             return  # a broadcast (another master?) or our own id: nothing to take in
