@@ -342,6 +342,7 @@ class HilReporter:
     def __init__(self, run: HilRun) -> None:
         self.run = run
         self._seen: dict[str, set[str]] = {}
+        self._outcome: dict[str, str] = {}
 
     def pytest_runtest_logreport(self, report: pytest.TestReport) -> None:
         keys = {str(k) for k, _ in report.user_properties}
@@ -351,15 +352,23 @@ class HilReporter:
         run.used = True
         final = report.when == "call" or (report.when == "setup" and report.outcome != "passed")
         if report.when == "teardown":
-            self._metrics(report, "passed" if report.passed else "error")
+            self._metrics(report, self._outcome.get(report.nodeid, "passed"))
             if report.failed:
                 run.outcomes["error"] = run.outcomes.get("error", 0) + 1
             return
         if not final:
             return
-        outcome = "error" if report.when != "call" and report.failed else report.outcome
+        outcome: str = "error" if report.when != "call" and report.failed else report.outcome
+        if hasattr(report, "wasxfail"):  # an expected failure (a known emulator defect)
+            outcome = "xfailed" if report.skipped else "xpassed"
         run.outcomes[outcome] = run.outcomes.get(outcome, 0) + 1
-        if report.skipped and isinstance(report.longrepr, tuple):
+        self._outcome[report.nodeid] = outcome
+        if outcome == "xfailed":
+            reason = str(getattr(report, "wasxfail", "")).removeprefix("reason: ")
+            run.skip_reasons[f"expected failure: {reason}"] = (
+                run.skip_reasons.get(f"expected failure: {reason}", 0) + 1
+            )
+        elif report.skipped and isinstance(report.longrepr, tuple):
             reason = str(report.longrepr[2]).removeprefix("Skipped: ")
             run.skip_reasons[reason] = run.skip_reasons.get(reason, 0) + 1
         if report.when == "call":
@@ -409,7 +418,8 @@ def summary_lines(run: HilRun) -> list[str]:
     counts = ", ".join(f"{n} {k}" for k, n in sorted(run.outcomes.items()))
     lines.append(f"HIL tests: {counts or 'none ran'}")
     for reason, n in sorted(run.skip_reasons.items()):
-        lines.append(f"  skipped ({n}): {reason}")
+        what = "" if reason.startswith("expected failure") else "skipped: "
+        lines.append(f"  ({n}) {what}{reason}")
     if run.metrics:
         lines.append("measured:")
         wt = max(len(m.test) for m in run.metrics)

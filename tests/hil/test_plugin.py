@@ -74,6 +74,7 @@ def test_summary_and_junit_carry_the_measured_figures(inner, tmp_path: Path) -> 
     assert "answer  42 mm  (spec ≤ 50)" in out
     summary = (tmp_path / "summary.txt").read_text(encoding="utf-8")
     assert "HIL tests: 1 passed, 2 skipped" in summary
+    assert "skipped: needs the emulator" in summary
     case = ET.parse(tmp_path / "junit.xml").getroot().find(".//testcase[@name='test_url']")
     assert case is not None
     props = {p.get("name"): p.get("value") for p in case.iter("property")}
