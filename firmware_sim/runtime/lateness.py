@@ -17,6 +17,7 @@ class LatenessSummary:
     p99: float
     max: float
     missed_ticks: int
+    slipped_s: float = 0.0
 
 
 class LatenessStats:
@@ -24,9 +25,9 @@ class LatenessStats:
 
     ``p50`` and ``p99`` are computed over the most recent ``window`` samples (default one million,
     about 17 minutes of a 1 kHz task) so that memory stays bounded in a long run; ``max`` and
-    ``count`` cover every sample. ``missed_ticks`` counts periodic ticks that were skipped because
-    the loop fell more than a whole period behind (the schedule then re-aligns with its grid rather
-    than running a burst of catch-up ticks).
+    ``count`` cover every sample. ``missed_ticks`` counts missed deadlines: periodic ticks that
+    started more than a whole period late (they still ran, in order). ``slipped_ns`` is the time
+    the whole simulation slipped against the wall clock to stay within its allowed lag.
     """
 
     def __init__(self, window: int = 1_000_000) -> None:
@@ -36,6 +37,7 @@ class LatenessStats:
         self.count = 0
         self._max_ns = 0
         self.missed_ticks = 0
+        self.slipped_ns = 0
 
     def record_ns(self, lateness_ns: int) -> None:
         """Add one sample (negative values, i.e. early starts, count as 0)."""
@@ -75,7 +77,9 @@ class LatenessStats:
             p50, p99 = (float(v) / NS_PER_S for v in np.percentile(arr, [50.0, 99.0]))
         else:
             p50 = p99 = 0.0
-        return LatenessSummary(self.count, p50, p99, self.max, self.missed_ticks)
+        return LatenessSummary(
+            self.count, p50, p99, self.max, self.missed_ticks, self.slipped_ns / NS_PER_S
+        )
 
     def reset(self) -> None:
         """Forget every sample."""
@@ -83,10 +87,11 @@ class LatenessStats:
         self.count = 0
         self._max_ns = 0
         self.missed_ticks = 0
+        self.slipped_ns = 0
 
     def __repr__(self) -> str:
         s = self.summary()
         return (
             f"<LatenessStats n={s.count} p50={s.p50 * 1e3:.3f} ms p99={s.p99 * 1e3:.3f} ms "
-            f"max={s.max * 1e3:.3f} ms missed={s.missed_ticks}>"
+            f"max={s.max * 1e3:.3f} ms missed={s.missed_ticks} slipped={s.slipped_s * 1e3:.1f} ms>"
         )

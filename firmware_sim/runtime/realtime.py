@@ -1,4 +1,15 @@
-"""Real time: the virtual clock's schedule paced to the wall clock, with tick lateness measured."""
+"""Real time: the virtual clock's schedule paced to the wall clock, with tick lateness measured.
+
+The clock keeps **one simulated timeline** for every board, exactly as virtual time does: work runs
+in due order, each callback sees ``now`` equal to its own due time, and the loop sleeps until the
+wall clock reaches the next due time. When the machine is briefly too slow, the schedule runs late
+and catches up without sleeping (lateness is recorded); when it falls further behind than
+:data:`DEFAULT_MAX_LAG_S`, the whole simulation *slips*: the wall clock's mapping moves by the
+excess, as if the hand had paused for that long, and no tick of any board is lost. Skipping ticks
+per task instead would let one board's 1 kHz loop fall silent while another's supervision timers
+keep running, which no real hand does (the main board would then report healthy fingers as not
+answering).
+"""
 
 from __future__ import annotations
 
@@ -20,19 +31,32 @@ Measured on the project's 2-vCPU machine for a 1 kHz task: a plain timed wait (`
 """
 
 
+DEFAULT_MAX_LAG_S = 0.05
+"""How far the simulation may run behind the wall clock before it slips (seconds).
+
+An assumption: 50 ms lets a loaded machine's scheduling hiccups be caught up (a burst of late
+ticks, all in order) while keeping the host's view of the hand within a few report periods of
+wall time.
+"""
+
+
 class RealTimeClock(Clock):
     """The scheduler of :class:`~firmware_sim.runtime.clock.Clock`, paced to the wall clock.
 
     :param seed: seed of :attr:`rng` and of every :meth:`child_rng` stream.
     :param spin_s: how long before a deadline the loop stops sleeping and busy-waits
         (seconds; see :data:`DEFAULT_SPIN_S`).
+    :param max_lag_s: how far the simulation may fall behind the wall clock before it slips
+        (seconds; see :data:`DEFAULT_MAX_LAG_S`).
 
     Time runs only while :meth:`run` (or :meth:`run_forever`) executes on some thread, and it is
     measured with :func:`time.perf_counter_ns`: between runs the clock stands still, so a setup
     phase or a pause in a test does not turn into a burst of late ticks. Each periodic tick's
-    lateness (start minus deadline) goes into :attr:`lateness` and the task's own
-    :attr:`Task.lateness`; a periodic task that falls more than a whole period behind skips the
-    ticks it missed (counted as ``missed_ticks``) and carries on on its grid.
+    lateness (wall time at its start minus its due time) goes into :attr:`lateness` and the
+    task's own :attr:`Task.lateness`; a tick that starts more than a whole period late counts as
+    a missed deadline (``missed_ticks``), but it still runs, in order: simulated time never
+    skips. Time slipped to stay within ``max_lag_s`` of the wall clock is in
+    :attr:`LatenessStats.slipped_s`.
 
     Thread safety: :meth:`call_soon_threadsafe`, :meth:`stop` and the ``call_*`` methods may be
     called from any thread; every callback runs on the thread inside :meth:`run`. An exception
@@ -40,27 +64,39 @@ class RealTimeClock(Clock):
     so ``run`` may be called again).
     """
 
-    def __init__(self, seed: int = 0, *, spin_s: float = DEFAULT_SPIN_S) -> None:
+    def __init__(
+        self, seed: int = 0, *, spin_s: float = DEFAULT_SPIN_S, max_lag_s: float = DEFAULT_MAX_LAG_S
+    ) -> None:
         super().__init__(seed)
         if spin_s < 0:
             raise ValueError(f"spin_s must not be negative, got {spin_s}")
+        if max_lag_s <= 0:
+            raise ValueError(f"max_lag_s must be positive, got {max_lag_s}")
         self._spin_ns = seconds_to_ns(spin_s)
+        self._max_lag_ns = seconds_to_ns(max_lag_s)
+        self._sim_ns = 0
         self._lock = threading.Lock()
         self._wake = threading.Condition(self._lock)
         self._dirty = False
         self._stop_requested = False
         self._soon: deque[Callback] = deque()
         self._running = False
-        self._frozen_ns = 0
         self._offset_ns = 0
         self.lateness = LatenessStats()
 
     @property
     def now_ns(self) -> int:
-        """Nanoseconds of clock time: wall time elapsed inside :meth:`run` calls so far."""
-        if self._running:
-            return time.perf_counter_ns() - self._offset_ns
-        return self._frozen_ns
+        """Nanoseconds of simulated time: the due time of the work running now.
+
+        Inside a callback this is the callback's own due time (or, for work handed over with
+        :meth:`call_soon_threadsafe`, the wall-clock time it was picked up, never past the next
+        scheduled work), so every board sees one consistent timeline.
+        """
+        return self._sim_ns
+
+    def _wall_ns(self) -> int:
+        """The wall clock mapped onto simulated time (runs only inside :meth:`run`)."""
+        return time.perf_counter_ns() - self._offset_ns
 
     @property
     def running(self) -> bool:
@@ -99,23 +135,8 @@ class RealTimeClock(Clock):
             self._wake.notify()
 
     def _reschedule(self, task: Task) -> None:
-        # Called with self._lock held (from _pop_due). Skip ticks already missed entirely.
-        if task.period_ns is None:
-            task.next_due_ns = None
-            return
-        task.tick += 1
-        due = task.phase_ns + task.tick * task.period_ns
-        now = self.now_ns
-        if due <= now:
-            caught_up = (now - task.phase_ns) // task.period_ns + 1
-            missed = caught_up - task.tick
-            task.tick = caught_up
-            due = task.phase_ns + caught_up * task.period_ns
-            self.lateness.missed_ticks += missed
-            if task.lateness is not None:
-                task.lateness.missed_ticks += missed
-        task.next_due_ns = due
-        Clock._schedule(self, task)
+        # Called with self._lock held (from _pop_due): the base schedule, never skipping a tick.
+        Clock._reschedule(self, task)
 
     # ---- the loop -----------------------------------------------------------------------------
 
@@ -134,18 +155,25 @@ class RealTimeClock(Clock):
         with self._lock:
             if self._running:
                 raise ClockReentryError("RealTimeClock.run called while it is already running")
-            self._offset_ns = time.perf_counter_ns() - self._frozen_ns
+            self._offset_ns = time.perf_counter_ns() - self._sim_ns
             self._running = True
-        end_ns = None if duration_s is None else self._frozen_ns + seconds_to_ns(duration_s)
+        end_ns = None if duration_s is None else self._sim_ns + seconds_to_ns(duration_s)
         try:
             self._loop(end_ns)
         finally:
             with self._lock:
-                self._frozen_ns = time.perf_counter_ns() - self._offset_ns
                 self._running = False
+
+    def _catch_up_to(self, limit_ns: int | None) -> int:
+        """Move simulated time up to the wall clock (not past ``limit_ns``); return wall time."""
+        wall = self._wall_ns()
+        target = wall if limit_ns is None else min(wall, limit_ns)
+        self._sim_ns = max(self._sim_ns, target)
+        return wall
 
     def _loop(self, end_ns: int | None) -> None:
         lock = self._lock
+        stats = self.lateness
         while True:
             with lock:
                 if self._stop_requested:
@@ -153,37 +181,50 @@ class RealTimeClock(Clock):
                     return
                 soon = list(self._soon)
                 self._soon.clear()
+                nxt = self.next_due_ns()
+            # the next point of simulated time that matters: the next due work, or the end
+            limit = nxt if end_ns is None or (nxt is not None and nxt < end_ns) else end_ns
             if soon:
+                self._catch_up_to(limit)
                 for cb in soon:
                     cb()
                 continue
-            now = self.now_ns
-            if end_ns is not None and now >= end_ns:
+            if end_ns is not None and self._sim_ns >= end_ns and (nxt is None or nxt > end_ns):
                 return
-            with lock:
-                nxt = self.next_due_ns()
-            target = nxt
-            if end_ns is not None and (target is None or target > end_ns):
-                target = end_ns
-            if target is None or target > now:
-                self._wait_until(target)
+            wall = self._wall_ns()
+            if limit is None or limit > wall:
+                self._catch_up_to(limit)
+                self._wait_until(limit)
+                continue
+            if nxt is None or limit != nxt:
+                self._sim_ns = limit  # the end of the run, with nothing due before it
                 continue
             with lock:
-                popped = self._pop_due(now)
+                popped = self._pop_due(nxt)
             if popped is None:
                 continue
             due, task = popped
+            self._sim_ns = max(self._sim_ns, due)
+            late = wall - due
+            if late > self._max_lag_ns:
+                # Too far behind to catch up: the whole simulation slips (no tick is lost).
+                slip = late - self._max_lag_ns
+                self._offset_ns += slip
+                stats.slipped_ns += slip
+                late = self._max_lag_ns
             if task.period_ns is not None:
-                late = self.now_ns - due
-                self.lateness.record_ns(late)
+                missed = late > task.period_ns
+                stats.record_ns(late)
+                stats.missed_ticks += missed
                 if task.lateness is not None:
                     task.lateness.record_ns(late)
+                    task.lateness.missed_ticks += missed
             task.runs += 1
             task.callback()
 
     def _wait_until(self, target_ns: int | None) -> None:
         """Sleep until ``target_ns`` (or until woken by new work), spinning the last ``spin_s``."""
-        sleep_ns = None if target_ns is None else target_ns - self._spin_ns - self.now_ns
+        sleep_ns = None if target_ns is None else target_ns - self._spin_ns - self._wall_ns()
         if sleep_ns is None or sleep_ns > 0:
             with self._lock:
                 if not self._dirty:
@@ -191,7 +232,7 @@ class RealTimeClock(Clock):
                 self._dirty = False
             return
         assert target_ns is not None
-        while self.now_ns < target_ns:
+        while self._wall_ns() < target_ns:
             if self._dirty:
                 with self._lock:
                     self._dirty = False

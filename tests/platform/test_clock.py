@@ -159,18 +159,24 @@ def test_both_clocks_implement_the_abstract_api() -> None:
 
 def test_realtime_runs_a_1khz_task_for_the_requested_time() -> None:
     clock = RealTimeClock()
-    task = clock.call_every(0.001, lambda: None, name="sampler")
+    seen: list[float] = []
+    task = clock.call_every(0.001, lambda: seen.append(clock.now), name="sampler")
+    t0 = time.perf_counter()
     clock.run(0.1)
-    # every tick of the grid either ran or was counted as missed (a loaded machine skips some)
-    assert 99 <= task.runs + clock.lateness.missed_ticks <= 101
-    assert task.runs >= 10  # even on a machine busy with other work
-    assert 0.1 <= clock.now < 0.2
+    wall = time.perf_counter() - t0
+    # one simulated timeline: every tick of the grid up to the end runs (both ends included, as
+    # in virtual time), each at its own due time, even on a loaded machine (it only makes them late)
+    assert task.runs == 101
+    assert seen == pytest.approx([k * 0.001 for k in range(101)], abs=1e-12)
+    assert clock.now == pytest.approx(0.1)
+    assert wall >= 0.099  # paced to the wall clock, not run as fast as possible
     stats = clock.lateness.summary()
     assert stats.count == task.runs
     assert 0.0 <= stats.p50 <= stats.p99 <= stats.max
     assert task.lateness is not None and task.lateness.count == task.runs
     # the clock stands still between runs
     frozen = clock.now
+    time.sleep(0.01)
     assert clock.now == frozen
 
 
@@ -189,20 +195,38 @@ def test_realtime_stop_and_call_soon_threadsafe_from_another_thread() -> None:
     assert clock.now < 1.0
 
 
-def test_realtime_skips_missed_ticks_instead_of_bursting() -> None:
+def _stalling_task(clock: RealTimeClock, stall_s: float) -> tuple[Task, list[float]]:
+    seen: list[float] = []
+
+    def tick() -> None:
+        seen.append(clock.now)
+        if len(seen) == 1:
+            time.sleep(stall_s)  # the stall a tick may suffer on a busy machine; not pacing
+
+    return clock.call_every(0.001, tick, name="stalling"), seen
+
+
+def test_realtime_catches_up_after_a_short_stall_without_losing_ticks() -> None:
     clock = RealTimeClock()
-
-    stall = {"done": False}
-
-    def slow() -> None:
-        if not stall["done"]:
-            stall["done"] = True
-            time.sleep(0.0105)  # the stall a tick may suffer; not pacing
-
-    task = clock.call_every(0.001, slow, name="slow")
+    task, seen = _stalling_task(clock, 0.0105)
     clock.run(0.03)
-    assert clock.lateness.missed_ticks >= 9
-    assert task.runs <= 22
+    assert task.runs == 31  # nothing skipped: the late ticks run, in order, to catch up
+    assert seen == pytest.approx([k * 0.001 for k in range(31)], abs=1e-12)
+    assert clock.lateness.missed_ticks >= 9  # ... and each is a missed deadline
+    assert clock.lateness.slipped_ns == 0  # 10.5 ms is within the allowed lag
+
+
+def test_realtime_slips_the_whole_simulation_after_a_long_stall() -> None:
+    clock = RealTimeClock(max_lag_s=0.02)
+    task, seen = _stalling_task(clock, 0.08)
+    other = clock.call_every(0.005, lambda: None, name="slower board")
+    clock.run(0.05)
+    # every board keeps its ticks: simulated time is continuous, the wall mapping moved instead
+    assert task.runs == 51 and other.runs == 11
+    assert seen == pytest.approx([k * 0.001 for k in range(51)], abs=1e-12)
+    slipped = clock.lateness.summary().slipped_s
+    assert 0.055 <= slipped <= 0.2
+    assert clock.lateness.max <= 0.02 + 1e-9
 
 
 def test_lateness_stats_percentiles() -> None:
