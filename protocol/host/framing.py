@@ -283,11 +283,11 @@ class FrameDecoder:
 
     def _next_header(self, buf: bytearray, start: int, end: int) -> int:
         """The offset of the first valid header in ``start`` … ``end`` (−1: none)."""
-        j = buf.find(MAGIC, start, end + 1)
+        j = buf.find(MAGIC, start, end + len(MAGIC))
         while j >= 0:
             if self._header_ok(buf, j):
                 return j
-            j = buf.find(MAGIC, j + 1, end + 1)
+            j = buf.find(MAGIC, j + 1, end + len(MAGIC))
         return -1
 
     def _complete_frame_after(self, buf: bytearray, start: int, n: int) -> int:

@@ -128,6 +128,16 @@ def test_truncated_frame_is_counted_and_the_next_frame_found() -> None:
     assert dec.buffered == 0
 
 
+@pytest.mark.parametrize("cut", [1, 2, 3])
+def test_a_frame_cut_just_short_does_not_hide_the_next_one(cut: int) -> None:
+    # the next frame's magic starts at the cut frame's last declared bytes (found by the fuzzer)
+    first = _frame(1, bytes(20))
+    dec = FrameDecoder()
+    got = dec.feed(first[:-cut] + _frame(2) + _frame(3))
+    assert [f.seq for f in got] == [2, 3]
+    assert dec.counters.truncated == 1
+
+
 def test_truncated_frame_then_a_longer_frame() -> None:
     # the cut frame declares 5 bytes; the next frame is longer than what is left of it
     dec = FrameDecoder()
