@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed-stamp
 PYTEST_ARGS ?=
 VCAN_RUN ?= ../shared/tools/vcan-run
 
-.PHONY: setup test lint typecheck unit demo bench vcan-test clean
+.PHONY: setup test lint typecheck unit hil demo bench vcan-test clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -28,11 +28,16 @@ typecheck: setup
 	$(PY) -m mypy
 
 unit: setup
-	$(PY) -m pytest -n 2 $(PYTEST_ARGS)
+	$(PY) -m pytest -n 2 $(PYTEST_ARGS) tests
+
+# The HIL suite runs on its own, serially: its emulator runs in real time and its timing checks
+# (report rate, trigger skew, speed) need the CPU that a parallel unit run would take.
+hil: setup
+	$(PY) -m pytest $(PYTEST_ARGS) --junitxml=hil-junit.xml hil_tests
 
 # The whole suite: lint and type checks fail it, then every test (vcan tests skip, visibly, where the
 # kernel has no SocketCAN; `make vcan-test` runs them inside a VM that has it).
-test: lint typecheck unit
+test: lint typecheck unit hil
 
 # candump (Debian's can-utils) records the bus in the two-process test; vcan-run --setup installs
 # qemu and fetches Debian's kernel once per machine.

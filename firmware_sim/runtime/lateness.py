@@ -23,14 +23,14 @@ class LatenessSummary:
 class LatenessStats:
     """Lateness of ticks (start time minus deadline), in seconds.
 
-    ``p50`` and ``p99`` are computed over the most recent ``window`` samples (default one million,
-    about 17 minutes of a 1 kHz task) so that memory stays bounded in a long run; ``max`` and
+    ``p50`` and ``p99`` are computed over the most recent ``window`` samples (default 65,536,
+    about a minute of a 1 kHz task) so that memory stays bounded in a long run; ``max`` and
     ``count`` cover every sample. ``missed_ticks`` counts missed deadlines: periodic ticks that
     started more than a whole period late (they still ran, in order). ``slipped_ns`` is the time
     the whole simulation slipped against the wall clock to stay within its allowed lag.
     """
 
-    def __init__(self, window: int = 1_000_000) -> None:
+    def __init__(self, window: int = 65_536) -> None:
         if window <= 0:
             raise ValueError(f"window must be positive, got {window}")
         self._samples: deque[int] = deque(maxlen=window)
