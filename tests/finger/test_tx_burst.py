@@ -52,6 +52,8 @@ def test_a_burst_larger_than_the_tx_buffers_arrives_complete_and_in_order(
         clock.advance(0.1)
         assert _rtkp_answers(master, t0) == RTKP_IDS, f"trial {trial}"
     assert not [r for r in caplog.records if "TXREQ" in r.getMessage()]
-    stats = board.firmware.driver.stats
-    assert board.firmware.counters.tx_dropped == 0
+    firmware = board.firmware
+    assert firmware is not None and firmware.driver is not None
+    stats = firmware.driver.stats
+    assert firmware.counters.tx_dropped == 0
     assert stats.tx_done <= stats.tx_queued  # no transmission booked twice
