@@ -122,7 +122,10 @@ def test_integral_separation_overshoots_less_than_plain_pid_through_can(bench) -
     master.command(NODE, JointMode.POSITION, j1=0.0)
     clock.advance(1.6)
     plain = step_overshoot(50.0)
-    assert separated < plain
+    # The position loop's in-position dead band empties the integral on arrival, so neither
+    # overshoots past the spec's ±0.1° (the integral rule alone: test_control).
+    assert separated <= plain
+    assert separated < 0.1
 
 
 def test_out_of_range_targets_are_refused_and_nothing_moves(bench) -> None:
@@ -393,9 +396,11 @@ def test_stop_hold_and_release(bench) -> None:
     clock, _, master = bench
     master.command(NODE, JointMode.VELOCITY, j0=30.0)
     clock.advance(0.3)
+    stopped_at = master.latest("TELEMETRY_POS")["angle_j0"]
     master.send("STOP", {"action": int(StopAction.HOLD), "node_mask": 0xFFFE})
-    clock.advance(0.2)
+    clock.advance(0.6)  # brakes from 30 °/s (about 0.4° past), comes back to where it stopped
     held = master.latest("TELEMETRY_POS")["angle_j0"]
+    assert held == pytest.approx(stopped_at, abs=0.5)
     clock.advance(0.3)
     assert master.latest("TELEMETRY_POS")["angle_j0"] == pytest.approx(held, abs=0.1)
     assert master.latest("STATUS")["state"] == NodeState.STOPPED

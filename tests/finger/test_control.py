@@ -77,8 +77,10 @@ def test_derivative_acts_on_the_measurement_not_the_setpoint() -> None:
     assert pid.update(100.0, 0.001) == pytest.approx(-1.0)
 
 
-def _step(joint: int, separation: bool = True, target_deg: float = 60.0):
+def _step(joint: int, separation: bool = True, target_deg: float = 60.0, dead_band: bool = True):
     loop = DirectLoop(separation=separation)
+    if not dead_band:  # compare the integral rule alone (the dead band stops both overshooting)
+        loop.ctl[joint].position.dead_band = 0.0
     loop.command(joint, ControlMode.POSITION, math.radians(target_deg))
     return loop.run(2.0)[joint]
 
@@ -104,8 +106,8 @@ def test_position_step_reaches_0_1_deg_at_spec_speed_with_small_overshoot(joint:
 
 @pytest.mark.parametrize("joint", [0, 1])
 def test_integral_separation_overshoots_less_than_plain_pid(joint: int) -> None:
-    separated = max(_step(joint, True).angle_deg) - 60.0
-    plain = max(_step(joint, False).angle_deg) - 60.0
+    separated = max(_step(joint, True, dead_band=False).angle_deg) - 60.0
+    plain = max(_step(joint, False, dead_band=False).angle_deg) - 60.0
     assert separated < plain
     assert plain > 0.05
 
@@ -167,3 +169,53 @@ def test_firmware_datasheet_matches_the_plant() -> None:
             rel=1e-3,
         )
         assert sheet.groove_pitch_rad == pytest.approx(axis.clutch.groove_pitch_rad)
+
+
+def _hold_after_arrival(loop: DirectLoop, joint: int, target_deg: float) -> tuple[float, float]:
+    """Seconds to arrive (first within ±0.1°), then the worst 10 ms mean error over the next 5 s
+    (from 0.2 s after arrival: the last of the approach), of the board's measured angle."""
+    loop.command(joint, ControlMode.POSITION, math.radians(target_deg))
+    err: list[float] = []
+    for _ in range(7000):
+        loop.run(1e-3)
+        err.append(math.degrees(loop.angle(joint)) - target_deg)
+    arrive = next(k for k, e in enumerate(err) if abs(e) < 0.1)
+    start = arrive + 200
+    means = [sum(err[k : k + 10]) / 10 for k in range(start, start + 5000, 10)]
+    return arrive * 1e-3, max(abs(m) for m in means)
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_position_move_after_a_current_mode_run_reaches_0_1_deg(joint: int) -> None:
+    """Issue: a joint stopped after a current-mode run stalled one integral band (2°) short of
+    its next target; the speed it had at the switch went into the position integral."""
+    loop = DirectLoop()
+    loop.command(joint, ControlMode.POSITION, 0.0)
+    loop.run(0.5)
+    loop.command(joint, ControlMode.CURRENT, 0.1)
+    loop.run(0.3)
+    assert math.degrees(loop.trackers[joint].velocity) > 40.0  # running when stopped
+    loop.command(joint, ControlMode.POSITION, loop.angle(joint))  # STOP: hold where it is
+    loop.run(0.3)
+    arrive, worst = _hold_after_arrival(loop, joint, 0.0)
+    assert arrive < 1.0
+    assert worst < 0.1  # spec ±0.1°
+
+
+@pytest.mark.parametrize(
+    ("joint", "torque_nm"),
+    [(0, 0.0), (0, -0.3), (1, 0.0), (1, 0.1), (1, -0.1)],
+)
+@pytest.mark.parametrize("target_deg", [20.0, -15.0, 40.0])
+def test_position_hold_stays_within_0_1_deg_for_5_s(
+    joint: int, torque_nm: float, target_deg: float
+) -> None:
+    """Issue: a held joint crept 0.1–0.15° within 2 s of arriving (a stick-slip hunt of the
+    integral against static friction). Outside torques well below T_max (3.9 / 1.75 N·m)."""
+    loop = DirectLoop()
+    loop.command(joint, ControlMode.POSITION, 0.0)
+    loop.plant.apply_external_torque(joint, torque_nm)
+    loop.run(0.5)
+    arrive, worst = _hold_after_arrival(loop, joint, target_deg)
+    assert arrive < 1.2
+    assert worst < 0.1  # spec ±0.1°

@@ -100,8 +100,7 @@ def test_position_move_reaches_its_targets_and_others_stay(hand: Hand) -> None:
 
 
 def test_current_mode_drives_the_joint(hand: Hand) -> None:
-    # Joint 1 stalls 2° short after a current-mode run (an emulator finding): 2.5° tolerance.
-    start_state = hand.move({"M1": 0}, speed_dps=120, wait=True, tolerance_deg=2.5)
+    start_state = hand.move({"M1": 0}, speed_dps=120, wait=True, tolerance_deg=0.1)
     assert start_state is not None
     start = start_state.joints["M1"].position_deg
     hand.set_current({"M1": 100})
@@ -116,7 +115,7 @@ def test_current_mode_drives_the_joint(hand: Hand) -> None:
     hand.stop("M1")
     held = hand.wait_for(lambda x: x.joints["M1"].mode is JointMode.POSITION, timeout=1.0)
     assert held.joints["M1"].mode is JointMode.POSITION
-    hand.move({"M1": 0}, speed_dps=120, wait=True, tolerance_deg=2.5)
+    hand.move({"M1": 0}, speed_dps=120, wait=True, tolerance_deg=0.1)
 
 
 def test_the_hand_refuses_with_a_code(emulator: PacedHand, hand: Hand) -> None:

@@ -42,6 +42,12 @@ from firmware_sim.firmware.control.pid import IntegralSeparatedPid, PidGains
 
 _NO_CLAMP, _SPEED_CLAMP, _LIMIT_BRAKE = 0, 1, 2
 
+POSITION_DEAD_BAND_RAD = math.radians(0.03)
+"""In-position window of the position loop, rad (0.03° = 3 Hall counts): inside it the position
+loop asks for no speed and empties its integral, so a joint held by static friction this close to
+its target is not wound loose into a stick-slip hunt (see :mod:`.pid`). Assumption: well inside
+the spec's ±0.1° precision (hand-spec §1), and a few counts above the Hall sensor's noise."""
+
 
 class ControlMode(IntEnum):
     """Joint control modes, numbered as in the vendor SDK; ``OFF`` = bridge off (coast)."""
@@ -89,6 +95,7 @@ class JointCascade:
         supply_v: float,
         separation: bool = True,
         velocity_filter_s: float = 0.0,
+        position_dead_band_rad: float = POSITION_DEAD_BAND_RAD,
     ) -> None:
         self.limits = limits
         self.dt = dt
@@ -97,7 +104,13 @@ class JointCascade:
         self.supply_v = supply_v
         big = 1e9
         self.position = IntegralSeparatedPid(
-            gains.position, dt=dt, output_limits=(-big, big), separation=separation
+            gains.position,
+            dt=dt,
+            output_limits=(-big, big),
+            separation=separation,
+            transfer_into_integral=False,
+            dead_band=position_dead_band_rad,
+            transfer_decay_s=0.01,  # a HOLD brakes at once: the speed handed over is let go fast
         )
         self.velocity = IntegralSeparatedPid(
             gains.velocity,
@@ -110,7 +123,11 @@ class JointCascade:
             gains.current, dt=dt, output_limits=(-1.0, 1.0), separation=separation
         )
         self.force = IntegralSeparatedPid(
-            gains.force, dt=dt, output_limits=(-big, big), separation=separation
+            gains.force,
+            dt=dt,
+            output_limits=(-big, big),
+            separation=separation,
+            transfer_into_integral=False,
         )
         self.mode = ControlMode.OFF
         self.target = 0.0

@@ -19,7 +19,19 @@ Details a control engineer expects:
 * **output limits** that may change at run time (a current limit lowered by thermal derating);
 * **bumpless transfer**: :meth:`IntegralSeparatedPid.transfer` starts the loop at a given output.
   Inside the band the difference is put into the integral; outside it into a transfer bias that
-  decays with ``transfer_decay_s``, so switching control modes never steps the output;
+  decays with ``transfer_decay_s``, so switching control modes never steps the output. A loop
+  whose steady output is zero (``transfer_into_integral=False``: the position and force loops,
+  whose output is a speed, and a joint at rest has none) always takes the handed-over output as
+  the decaying bias and starts with an empty integral: a speed the joint had at the switch is a
+  transient, and an integral that learnt it would come back as a standing error each time the
+  error re-enters the band (it held a joint exactly one band short of its target);
+* an optional **dead band** ``dead_band`` (error units, inside the integral band): while |e| is
+  in it the loop gives neither proportional nor integral action and empties its integral (only a
+  decaying transfer bias passes). A position loop over a PI velocity loop needs no integral to
+  hold a load (the velocity loop's integral holds it at zero speed); what a position integral
+  does to a joint stopped by static friction a few hundredths of a degree from its target is
+  wind the drive up until the joint breaks free and jumps past it — a stick-slip hunt of about
+  ±0.1° every few seconds. Inside the dead band the joint is at its target and is left alone;
 * ``separation=False`` gives the plain PID (the integral always acts) with the same limits and
   anti-windup, for comparisons on the same plant and gains.
 """
@@ -54,8 +66,10 @@ class IntegralSeparatedPid:
         "_dt",
         "_integral",
         "_last_measurement",
+        "dead_band",
         "gains",
         "in_band",
+        "into_integral",
         "out_max",
         "out_min",
         "output",
@@ -72,11 +86,15 @@ class IntegralSeparatedPid:
         derivative_filter_s: float = 0.0,
         transfer_decay_s: float = 0.05,
         separation: bool = True,
+        transfer_into_integral: bool = True,
+        dead_band: float = 0.0,
     ) -> None:
         if dt <= 0.0:
             raise ValueError(f"sample period must be positive, got {dt}")
         self.gains = gains
         self.separation = separation
+        self.into_integral = transfer_into_integral
+        self.dead_band = dead_band
         self._dt = dt
         self.out_min, self.out_max = -math.inf, math.inf
         self.set_output_limits(*output_limits)
@@ -128,7 +146,10 @@ class IntegralSeparatedPid:
         self._last_measurement = measurement
         self._d_state = 0.0
         p = g.kp * e
-        if (not self.separation or abs(e) < g.integral_band) and g.ki > 0.0:
+        if not self.into_integral:
+            self._integral = 0.0
+            self._bias = output - p
+        elif (not self.separation or abs(e) < g.integral_band) and g.ki > 0.0:
             self._integral = (output - p) / g.ki
             self._bias = 0.0
         else:
@@ -151,13 +172,19 @@ class IntegralSeparatedPid:
                 self._d_state += (raw - self._d_state) * self._alpha_d
                 d = kd * self._d_state
         self._last_measurement = measurement
-        u = g.kp * e + d
+        db = self.dead_band
+        if db > 0.0 and -db < e < db:
+            self._integral = 0.0
+            u = d
+            in_band = False
+        else:
+            u = g.kp * e + d
+            in_band = (not self.separation) or -g.integral_band < e < g.integral_band
         if self._bias:
             self._bias *= self._alpha_bias
             u += self._bias
         lo, hi = self.out_min, self.out_max
         ki = g.ki
-        in_band = (not self.separation) or -g.integral_band < e < g.integral_band
         self.in_band = in_band
         if in_band and ki > 0.0:
             integral = self._integral
