@@ -21,7 +21,6 @@ from hil_tests.helpers import (
     FORCE_TOLERANCE,
     JOINT_SPEED_DPS,
     POSITION_PRECISION_DEG,
-    REALTIME_LAG,
     SLOTS,
     SPEED_TOLERANCE,
     Recorder,
@@ -70,7 +69,6 @@ def test_position_accuracy(hand, finger, hil_metric) -> None:
     assert not bad, f"position error above ±{POSITION_PRECISION_DEG}°: {bad}"
 
 
-@REALTIME_LAG
 @pytest.mark.parametrize("finger", ["left", "right", "middle", "palm"])
 def test_joint_speed(hand, finger, hil_metric) -> None:
     """A 60° move at the default speed runs at about 70 °/s (±10 %)."""
