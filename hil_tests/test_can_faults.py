@@ -18,11 +18,6 @@ CORRUPTED_FRAMES = 40
 EVENT_TIMEOUT_S = 6.0
 
 
-@pytest.mark.xfail(
-    reason="emulator defect (issue 5): no ERROR_PASSIVE event before BUS_OFF, and the slot's "
-    "CAN_ERROR flag never clears after the node recovers",
-    strict=False,
-)
 def test_error_passive_bus_off_and_recovery(hand, sim, emulated_hand, hil_metric) -> None:
     if "right" not in hand.fingers_present:
         pytest.skip("no right finger")

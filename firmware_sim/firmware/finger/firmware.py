@@ -245,6 +245,8 @@ class FingerFirmware:
         self._rtkp_ticks = round(RTKP_RECORD_PERIOD_S / DT)
         self._due["rtkp"] = self._rtkp_ticks
         self._can_errors_seen = 0
+        self._can_state = ErrorState.ERROR_ACTIVE
+        """The controller's error state as last reported in a FAULT frame."""
         self._running = False
         self._int_detach: Callable[[], None] | None = None
         # Design constants for the hot path.
@@ -696,8 +698,11 @@ class FingerFirmware:
         self._send_status()
 
     def _refuse(self, why: str) -> None:
+        """Refuse a COMMAND: nothing moves, and a STATUS (its command_seq still the last command
+        taken) answers at once, so the main board can tell a refusal from a silent node."""
         self.counters.refused_commands += 1
         log.warning("finger %s: command refused: %s", self.node, why)
+        self._send_status()
 
     def _checked_target(self, jr: JointRuntime, mode: JointMode, sig: dict[str, float]) -> float:
         """The command's target for ``jr`` in SI, or RangeError if outside the joint's limits."""
@@ -890,6 +895,9 @@ class FingerFirmware:
         t = self._ticks
         cfg = self.config
         due = self._due
+        driver = self.driver
+        if driver is not None:  # backstop to ERRIF: TEC/REC/EFLG read every 10 ms at least
+            self._track_can_state(driver.status().state)
         rate = cfg["comm.telemetry_rate_hz"]
         if rate > 0 and t >= due["telemetry"]:
             due["telemetry"] = t + max(round(1000.0 / rate), 1)
@@ -1057,14 +1065,30 @@ class FingerFirmware:
         if seen != self._can_errors_seen:
             self.rtkp.values["rtkp.can_error_count"] += seen - self._can_errors_seen
             self._can_errors_seen = seen
-            state = driver.last_status.state
-            self._set_fault(FaultFlag.CAN_ERROR_WARNING, state is not ErrorState.ERROR_ACTIVE)
-            self._set_fault(
-                FaultFlag.CAN_ERROR_PASSIVE,
-                state in (ErrorState.ERROR_PASSIVE, ErrorState.BUS_OFF),
-            )
-            if state is ErrorState.BUS_OFF:
-                self._set_fault(FaultFlag.CAN_BUS_OFF, True)
+            self._track_can_state(driver.last_status.state)
+
+    def _track_can_state(self, state: ErrorState) -> None:
+        """Mirror the controller's error state (EFLG) in the CAN fault flags and report each
+        change at once in a FAULT frame of its own, with TEC/REC of that moment.
+
+        Each step (warning, passive, bus-off, back to active) gets its own frame because the
+        steps can be shorter than a tick (a passive node sending into a corrupted wire reaches
+        bus-off within a millisecond at 1 Mbit/s), and because a node that cannot get a frame
+        through meanwhile still delivers every step, in order, once it is back on the bus.
+        CAN_BUS_OFF stays set until the controller is error-active again (recovery after
+        128 × 11 recessive bits), so the frame reporting it is the one that reaches the main board
+        after recovery; the next one (error-active, TEC and REC restarted at 0) clears it.
+        """
+        if state is self._can_state:
+            return
+        self._can_state = state
+        self._set_fault(FaultFlag.CAN_ERROR_WARNING, state is not ErrorState.ERROR_ACTIVE)
+        self._set_fault(
+            FaultFlag.CAN_ERROR_PASSIVE,
+            state in (ErrorState.ERROR_PASSIVE, ErrorState.BUS_OFF),
+        )
+        self._set_fault(FaultFlag.CAN_BUS_OFF, state is ErrorState.BUS_OFF)
+        self._send_fault()
 
     # ==== power-loss safety
 

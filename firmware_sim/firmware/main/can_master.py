@@ -501,6 +501,10 @@ class CanMaster:
         self._node_state.pop(node, None)
         self.cancel_requests(node)
 
+    def node_error_state(self, node: int) -> CanErrorState:
+        """``node``'s CAN error state as its FAULT frames last reported it."""
+        return self._node_state.get(node, CanErrorState.ERROR_ACTIVE)
+
     @property
     def own_error_state(self) -> CanErrorState:
         """The main board controller's error state as last seen."""

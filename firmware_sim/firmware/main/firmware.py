@@ -18,6 +18,7 @@ joint moves that was not asked to.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from firmware_sim.firmware.main.palm_link import PalmLink
 from firmware_sim.hostlink.connection import Connection
 from firmware_sim.runtime import Clock, Task
 from protocol import params as catalogue
-from protocol.can import FaultFlag, ParamOp, ParamStatus, ParamType, StopAction
+from protocol.can import FaultFlag, NodeState, ParamOp, ParamStatus, ParamType, StopAction
 from protocol.can import JointMode as CanMode
 from protocol.errors import ProtocolError
 from protocol.host import (
@@ -40,6 +41,7 @@ from protocol.host import (
     MAX_PAYLOAD,
     PALM_SLOT,
     PROTOCOL_VERSION,
+    CanErrorState,
     FaultBits,
     JointMode,
     LeaseRole,
@@ -221,6 +223,9 @@ class MainBoardFirmware:
         self._busy: set[int] = set()
         self._palm_present = False
         self._faults_reported: dict[int, FaultBits] = {}
+        self._faults_unstreamed: dict[int, FaultBits] = {}
+        """Fault bits raised since the last state sample: each is in at least one sample, even
+        one that cleared again in between (a bus-off and its recovery take a few ms)."""
         self._confirms: list[_Confirm] = []
         self.on_report: list[Callable[[messages.HandState], None]] = []
         """Called with every HandState sent (tests, figures)."""
@@ -300,8 +305,12 @@ class MainBoardFirmware:
         machine = self.hotswap.machines.get(slot)
         silent = machine is not None and machine.state is SlotState.SILENT
         bits = (image.host_faults(silent=silent) if image is not None else FaultBits.NONE) | extra
-        if self._faults_reported.get(slot, FaultBits.NONE) != bits:
+        old = self._faults_reported.get(slot, FaultBits.NONE)
+        if old != bits:
             self._faults_reported[slot] = bits
+            raised = bits & ~old
+            if raised:
+                self._faults_unstreamed[slot] = self._faults_unstreamed.get(slot, raised) | raised
             self._event(messages.Fault(timestamp_us=self.now_us, slot=slot, bits=bits))
 
     def _can_error(self, event: CanErrorEvent) -> None:
@@ -326,6 +335,7 @@ class MainBoardFirmware:
                     (settings.speed_dps[0], settings.speed_dps[1]),
                 )
             self._faults_reported.pop(slot, None)
+            self._faults_unstreamed.pop(slot, None)
             self._event(messages.FingerJoined(timestamp_us=self.now_us, slot=slot))
             image = self.can.images.get(slot)
             if image is not None and image.faults:
@@ -377,7 +387,11 @@ class MainBoardFirmware:
             image = self.can.images.get(slot)
             if image is None:
                 continue
-            fingers.append(image.finger_state(slot, silent=machine.state is SlotState.SILENT))
+            finger = image.finger_state(slot, silent=machine.state is SlotState.SILENT)
+            missed = self._faults_unstreamed.pop(slot, FaultBits.NONE)
+            if missed & ~finger.faults:
+                finger = dataclasses.replace(finger, faults=finger.faults | missed)
+            fingers.append(finger)
         palm = self.palm.state() if self.palm is not None and self._palm_present else None
         self._sample_seq = (self._sample_seq + 1) & 0xFFFF_FFFF
         return messages.HandState(
@@ -995,6 +1009,7 @@ class MainBoardFirmware:
                 self._clock.now + CONFIRM_TIMEOUT_S,
                 spi_transfers,
                 refusals,
+                self._clock.now,
             )
         )
         return _NO_REPLY
@@ -1027,19 +1042,64 @@ class MainBoardFirmware:
                 c.session.ack(c.seq, c.msg_type)
                 continue
             self.counters.rejects += 1
-            who = [f"slot {n}" for n in sorted(c.nodes)] + (["the palm"] if c.palm else [])
-            code = RejectCode.OUT_OF_RANGE if palm_refused or c.nodes else RejectCode.TIMEOUT
-            for n in c.nodes:
-                image = self.can.images.get(n)
-                if image is not None and image.config_state is ConfigState.BROKEN:
-                    code = RejectCode.CONFIG_BROKEN
-            c.session.reject(
-                c.seq,
-                c.msg_type,
-                code,
-                f"{' and '.join(who)} did not take the command (a target outside the board's "
-                "configured limits, or the board is stopped by a fault); the other boards did",
+            code, reason = self._unconfirmed(c, palm_refused)
+            c.session.reject(c.seq, c.msg_type, code, reason)
+
+    def _unconfirmed(self, c: _Confirm, palm_refused: bool) -> tuple[RejectCode, str]:
+        """Why the boards left in ``c`` did not confirm: the code and a reason naming each.
+
+        A finger that answered (a STATUS since the command, whose command_seq is older) refused
+        the command: CONFIG_BROKEN for a broken config, else OUT_OF_RANGE. A finger that said
+        nothing since the command did not get it or could not answer: FINGER_ABSENT once its slot
+        lost it, else TIMEOUT (silent, bus-off). Codes rank CONFIG_BROKEN, OUT_OF_RANGE,
+        FINGER_ABSENT, TIMEOUT: the first is the one a host can act on.
+        """
+        rank = (
+            RejectCode.CONFIG_BROKEN,
+            RejectCode.OUT_OF_RANGE,
+            RejectCode.FINGER_ABSENT,
+            RejectCode.TIMEOUT,
+        )
+        found: list[tuple[RejectCode, str]] = []
+        for slot in sorted(c.nodes):
+            found.append(self._why_not_confirmed(slot, c.sent_at))
+        if c.palm:
+            if palm_refused:
+                found.append((RejectCode.OUT_OF_RANGE, "the palm refused the command"))
+            else:
+                found.append((RejectCode.TIMEOUT, "the palm did not confirm the command in time"))
+        code = min((f[0] for f in found), key=rank.index)
+        taken = "; the other boards took it" if self._confirm_had_others(c) else ""
+        return code, "; ".join(f[1] for f in found) + taken
+
+    def _confirm_had_others(self, c: _Confirm) -> bool:
+        return c.total > len(c.nodes) + int(c.palm)
+
+    def _why_not_confirmed(self, slot: int, sent_at: float) -> tuple[RejectCode, str]:
+        machine = self.hotswap.machines.get(slot)
+        image = self.can.images.get(slot)
+        if machine is None or not machine.present or image is None:
+            return RejectCode.FINGER_ABSENT, f"slot {slot}: the finger left before confirming"
+        if image.status_at > sent_at:  # it answered, with an older command_seq: refused
+            if image.config_state is ConfigState.BROKEN:
+                return RejectCode.CONFIG_BROKEN, f"slot {slot} refused it: its config is broken"
+            if image.state is NodeState.FAULT:
+                faults = image.host_faults(silent=False).name or "no flag set"
+                return (
+                    RejectCode.OUT_OF_RANGE,
+                    f"slot {slot} refused it: stopped by a fault ({faults})",
+                )
+            return (
+                RejectCode.OUT_OF_RANGE,
+                f"slot {slot} refused it: a target outside the finger's configured limits",
             )
+        if self.can.node_error_state(slot) is CanErrorState.BUS_OFF:
+            why = "its CAN controller went bus-off"
+        elif machine.state is SlotState.SILENT:
+            why = "it is silent on the bus"
+        else:
+            why = f"no STATUS within {CONFIRM_TIMEOUT_S * 1e3:.0f} ms"
+        return RejectCode.TIMEOUT, f"slot {slot} did not answer the command ({why})"
 
     # ---- status for the emulator's API ----
 
@@ -1062,6 +1122,13 @@ class _Confirm:
     deadline: float
     palm_transfers: int
     palm_refusals: int
+    sent_at: float
+    """When the commands were queued (a STATUS after it is the node's answer)."""
+    total: int = 0
+    """Boards addressed (fingers and the palm)."""
+
+    def __post_init__(self) -> None:
+        self.total = len(self.nodes) + int(self.palm)
 
 
 _NO_REPLY = object()

@@ -50,6 +50,13 @@ _FAULT_MAP: tuple[tuple[FaultFlag, FaultBits], ...] = (
 )
 
 
+CAN_STATE_FLAGS = FaultFlag.CAN_ERROR_WARNING | FaultFlag.CAN_ERROR_PASSIVE | FaultFlag.CAN_BUS_OFF
+"""The FaultFlag bits that mirror a node's CAN error state. They are taken from FAULT frames
+only: each state change comes in a FAULT frame of its own, in order, while a STATUS frame that
+waited in a TX buffer through a bus-off can arrive after the FAULT frame of the recovery and would
+bring back a state the node has left."""
+
+
 def host_fault_bits(flags: int) -> FaultBits:
     """CAN :class:`FaultFlag` bits → the host link's :class:`FaultBits`."""
     out = FaultBits.NONE
@@ -103,6 +110,8 @@ class FingerImage:
     """SYNC.sequence of the last complete telemetry set."""
     command_seq: int = -1
     last_heard: float = -math.inf
+    status_at: float = -math.inf
+    """When the last STATUS frame came (a finger answers every COMMAND with one, taken or not)."""
     frames: int = 0
     uptime_s: int = 0
 
@@ -125,8 +134,9 @@ class FingerImage:
             j0.at_target, j1.at_target = bool(s["at_target_j0"]), bool(s["at_target_j1"])
             self.state = NodeState(int(s["state"]))
             self.config_state = ConfigState(int(s["config_state"]))
-            self.faults = int(s["faults"])
+            self.faults = int(s["faults"]) & ~CAN_STATE_FLAGS | self.faults & CAN_STATE_FLAGS
             self.command_seq = int(s["command_seq"])
+            self.status_at = now
         elif name == "TEMPERATURE":
             j0.temperature_c, j1.temperature_c = s["temperature_j0"], s["temperature_j1"]
             self.board_temperature_c = s["temperature_board"]
