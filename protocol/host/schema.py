@@ -125,6 +125,8 @@ class Scalar(Spec):
     _raw_hi: int = dataclasses.field(init=False, repr=False, compare=False, default=0)
     digits: int = dataclasses.field(init=False, repr=False, compare=False, default=0)
     """Decimals of the scale (0.01 → 2): canonical values are rounded to this many."""
+    _flag_bits: int | None = dataclasses.field(init=False, repr=False, compare=False, default=None)
+    """For an IntFlag ``enum``: every bit it defines (None otherwise)."""
 
     def __post_init__(self) -> None:
         _, wlo, whi = _INT_FORMATS[self.fmt]
@@ -138,6 +140,8 @@ class Scalar(Spec):
         object.__setattr__(self, "_raw_lo", raw_lo)
         object.__setattr__(self, "_raw_hi", raw_hi)
         object.__setattr__(self, "digits", max(0, digits))
+        if self.enum is not None and issubclass(self.enum, enum.IntFlag):
+            object.__setattr__(self, "_flag_bits", _flag_mask(self.enum))
 
     def raw_bounds(self) -> tuple[int, int]:
         """The inclusive range in wire counts."""
@@ -157,6 +161,25 @@ class Scalar(Spec):
         return _INT_FORMATS[self.fmt][0]
 
     def check(self, value: Any, where: str) -> Any:
+        # Fast paths for the common exact types (the 60 Hz state report checks ~90 fields per
+        # sample): the same results as the general path below, without its isinstance chain.
+        # Anything unusual, and every error, goes the general way (same messages).
+        kind = type(value)
+        if self.scale is not None:
+            if (kind is float or kind is int) and math.isfinite(value):
+                raw = round(value / self.scale)
+                if self._raw_lo <= raw <= self._raw_hi:
+                    return round(raw * self.scale, self.digits)
+        elif self.enum is None:
+            if kind is int and self.lo <= value <= self.hi:
+                return value
+        elif kind is self.enum and self.lo <= value <= self.hi:
+            flag_bits = self._flag_bits
+            if flag_bits is None or not int(value) & ~flag_bits:
+                return value  # a member: ``enum(value)`` would return this very object
+        return self._check_general(value, where)
+
+    def _check_general(self, value: Any, where: str) -> Any:
         if (isinstance(value, bool) or not isinstance(value, int | float)) and (
             self.enum is None or not isinstance(value, self.enum)
         ):
@@ -470,6 +493,10 @@ class Optional(Spec):
         return 1, 1 + hi
 
 
+_ITEM_WHERES: dict[str, tuple[str, ...]] = {}
+"""``where`` → its items' error contexts ``where[i]`` (formatted once, not per check)."""
+
+
 @dataclass(frozen=True)
 class Array(Spec):
     """A list of records (or scalars) with a u8 count prefix; ``min_len``…``max_len`` items.
@@ -494,7 +521,13 @@ class Array(Spec):
             raise RangeError(f"{where}: expected a sequence, got {value!r}")
         if not self.min_len <= len(value) <= self.max_len:
             raise RangeError(f"{where}: {len(value)} items, {self.min_len}…{self.max_len} allowed")
-        return tuple(self.item.check(v, f"{where}[{i}]") for i, v in enumerate(value))
+        wheres = _ITEM_WHERES.get(where)
+        if wheres is None or len(wheres) < len(value):
+            wheres = tuple(f"{where}[{i}]" for i in range(len(value)))
+            if len(_ITEM_WHERES) < 4096:  # record fields give a few hundred; callers any
+                _ITEM_WHERES[where] = wheres
+        check = self.item.check
+        return tuple([check(v, w) for v, w in zip(value, wheres, strict=False)])
 
     def to_raw(self, value: Any) -> Any:
         to_raw = self.item.to_raw
@@ -541,6 +574,10 @@ def wire(spec: Spec, default: Any = dataclasses.MISSING) -> Any:
     return dataclasses.field(default=default, metadata={"wire": spec})
 
 
+_FIELD_CHECKS: dict[type, tuple[tuple[str, Callable[[Any, str], Any], str], ...]] = {}
+"""Per record class: its fields' checks with their error contexts (see Record.__post_init__)."""
+
+
 class Record:
     """Base of every wire record: validated, quantised and frozen at construction.
 
@@ -557,12 +594,20 @@ class Record:
 
     def __post_init__(self) -> None:
         cls = type(self)
-        name = cls.__name__
-        for field_name, spec in cls._specs:
+        # (field, check, "Class.field") per class, built once: formatting the error context of
+        # every field of every record constructed cost more than checking it.
+        checks = _FIELD_CHECKS.get(cls)
+        if checks is None:
+            checks = _FIELD_CHECKS[cls] = tuple(
+                (field_name, spec.check, f"{cls.__name__}.{field_name}")
+                for field_name, spec in cls._specs
+            )
+        setattr_ = object.__setattr__
+        for field_name, check, where in checks:
             value = getattr(self, field_name)
-            canonical = spec.check(value, f"{name}.{field_name}")
+            canonical = check(value, where)
             if canonical is not value:
-                object.__setattr__(self, field_name, canonical)
+                setattr_(self, field_name, canonical)
         self._check()
 
     def _check(self) -> None:
@@ -619,6 +664,128 @@ class Record:
         return cls._specs
 
 
+# ---- fast encoding ----------------------------------------------------------------------------
+# construct's compiled build costs ~80 µs for one 3-finger HandState (it makes a Container per
+# record); the hand sends one 60 times a second. A record whose fields are all integers on the
+# wire (Scalar, fixed or prefixed Arrays, Nested and Optional records of them) is packed instead
+# with struct: consecutive integers go through one precompiled ``struct.Struct``. The bytes are
+# the construct layout's, by construction and by test (tests/protocol/test_host_messages.py
+# compares both for every registered message); anything else still builds through construct.
+# Decoding is untouched: it always parses and validates through the layout.
+
+Packer = Callable[[Any, bytearray], None]
+"""Appends the wire form of a (validated) record to a bytearray."""
+
+_STRUCT_CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i", "u64": "Q"}
+_PACKERS: dict[type, Packer | None] = {}
+
+
+def _scalar_raw(spec: Scalar) -> Callable[[Any], int]:
+    scale = spec.scale
+    if scale is None:
+        return int
+    return lambda value: round(value / scale)
+
+
+def _field_packer(spec: Spec) -> Packer | None:
+    """A packer for a value travelling as ``spec`` (None: construct must build it)."""
+    if isinstance(spec, Scalar):
+        one = struct.Struct("<" + _STRUCT_CODES[spec.fmt]).pack
+        raw = _scalar_raw(spec)
+        return lambda value, out: out.extend(one(raw(value)))
+    if isinstance(spec, Nested):
+        return record_packer(spec.record)
+    if isinstance(spec, Optional):
+        inner = record_packer(spec.record)
+        if inner is None:
+            return None
+
+        def optional(value: Any, out: bytearray, inner: Packer = inner) -> None:
+            if value is None:
+                out.append(0)
+            else:
+                out.append(1)
+                inner(value, out)
+
+        return optional
+    if isinstance(spec, Array):
+        item = _field_packer(spec.item)
+        if item is None:
+            return None
+        fixed = spec.fixed
+
+        def array(value: Any, out: bytearray, item: Packer = item) -> None:
+            if not fixed:
+                out.append(len(value))
+            for v in value:
+                item(v, out)
+
+        return array
+    return None
+
+
+def _field_step(name: str, packer: Packer) -> Packer:
+    def step(obj: Any, out: bytearray) -> None:
+        packer(getattr(obj, name), out)
+
+    return step
+
+
+def record_packer(cls: type[Record]) -> Packer | None:
+    """The struct packer of ``cls`` (cached), or None where a field needs construct."""
+    if cls in _PACKERS:
+        return _PACKERS[cls]
+    _PACKERS[cls] = None  # a record nested in itself cannot be packed: construct builds it
+    if cls.to_raw is not Record.to_raw or cls.layout.__func__ is not Record.layout.__func__:  # type: ignore[attr-defined]
+        return None  # its own wire form (e.g. JointTarget, ParamValue): construct builds it
+    steps: list[Packer] = []
+    fmt: list[str] = []
+    getters: list[tuple[str, Callable[[Any], int], int]] = []  # name, to raw, count (0: one)
+
+    def flush() -> None:
+        if not getters:
+            return
+        pack = struct.Struct("<" + "".join(fmt)).pack
+        items = tuple(getters)
+
+        def scalars(obj: Any, out: bytearray) -> None:
+            values: list[int] = []
+            for name, raw, count in items:
+                value = getattr(obj, name)
+                if count:
+                    values.extend([raw(v) for v in value])
+                else:
+                    values.append(raw(value))
+            out.extend(pack(*values))
+
+        steps.append(scalars)
+        fmt.clear()
+        getters.clear()
+
+    for name, spec in cls._specs:
+        if isinstance(spec, Scalar):
+            fmt.append(_STRUCT_CODES[spec.fmt])
+            getters.append((name, _scalar_raw(spec), 0))
+        elif isinstance(spec, Array) and spec.fixed and isinstance(spec.item, Scalar):
+            fmt.append(_STRUCT_CODES[spec.item.fmt] * spec.max_len)
+            getters.append((name, _scalar_raw(spec.item), spec.max_len))
+        else:
+            flush()
+            packer = _field_packer(spec)
+            if packer is None:
+                return None
+            steps.append(_field_step(name, packer))
+    flush()
+    chain = tuple(steps)
+
+    def pack_record(obj: Any, out: bytearray) -> None:
+        for step in chain:
+            step(obj, out)
+
+    _PACKERS[cls] = pack_record
+    return pack_record
+
+
 def record(cls: type[R]) -> type[R]:
     """Derive the layout of a dataclass record from its fields' specs."""
     if not dataclasses.is_dataclass(cls):
@@ -632,6 +799,7 @@ def record(cls: type[R]) -> type[R]:
     cls._specs = tuple(specs)
     cls._layout = cs.Struct(*[name / spec.layout() for name, spec in specs])
     cls._compiled = None
+    _PACKERS.pop(cls, None)
     return cls
 
 

@@ -25,6 +25,8 @@ from protocol.host import (
 from protocol.host import limits as lim
 from protocol.host.messages import (
     REGISTRY,
+    Fault,
+    FingerJoined,
     FingerState,
     HandState,
     JointControl,
@@ -37,6 +39,7 @@ from protocol.host.messages import (
     ReadOnlyParameter,
     UnknownParameter,
 )
+from protocol.host.schema import record_packer
 from protocol.host.strategies import records
 
 ALL_CLASSES = sorted(REGISTRY.values(), key=lambda c: c.TYPE)
@@ -61,6 +64,22 @@ def test_decoding_any_payload_raises_only_protocol_errors(cls, payload) -> None:
     except ProtocolError:
         return
     assert encode(msg) == payload  # whatever decodes is canonical: it re-encodes byte for byte
+
+
+PACKED_CLASSES = [c for c in ALL_CLASSES if record_packer(c) is not None]
+
+
+def test_the_state_stream_and_events_use_the_struct_packer() -> None:
+    assert {HandState, FingerJoined, Fault} <= set(PACKED_CLASSES)
+    assert record_packer(JointControl) is None  # JointTarget has its own wire form
+
+
+@pytest.mark.parametrize("cls", PACKED_CLASSES, ids=lambda c: c.__name__)
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_struct_packer_gives_the_construct_layouts_bytes(cls, data) -> None:
+    msg = data.draw(records(cls))
+    assert encode(msg) == bytes(cls.compiled().build(msg.to_raw()))
 
 
 @pytest.mark.parametrize("cls", ALL_CLASSES, ids=lambda c: c.__name__)
