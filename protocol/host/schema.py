@@ -517,7 +517,12 @@ class Array(Spec):
         return cs.PrefixedArray(cs.Int8ul, self.item.layout())
 
     def check(self, value: Any, where: str) -> Any:
-        if not isinstance(value, Sequence) or isinstance(value, str | bytes):
+        kind = type(value)  # tuple and list first: the ABC isinstance costs ~2 µs a call
+        if (
+            kind is not tuple
+            and kind is not list
+            and (not isinstance(value, Sequence) or isinstance(value, str | bytes))
+        ):
             raise RangeError(f"{where}: expected a sequence, got {value!r}")
         if not self.min_len <= len(value) <= self.max_len:
             raise RangeError(f"{where}: {len(value)} items, {self.min_len}…{self.max_len} allowed")
