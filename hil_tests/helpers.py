@@ -11,8 +11,6 @@ import time
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-import pytest as _pytest
-
 from host_sdk.hand import Hand
 from host_sdk.state import HandState
 
@@ -39,18 +37,6 @@ figure; a current loop that misses by more is of no use for grasping at 50–150
 FORCE_TOLERANCE = 0.10
 """Force tracking tolerance, ±10 % of the target: the knuckle module's ±5 % precision (hand-spec
 §3) plus as much again for the loop (assumption)."""
-
-EMULATOR_CREEP = _pytest.mark.xfail(
-    reason="emulator defect (issue 5): a held finger joint creeps 0.1-0.15° within ~2 s of "
-    "arriving and the palm joints ring by ±3° for ~2 s, beyond the ±0.1° precision",
-    strict=False,
-)
-
-REALTIME_LAG = _pytest.mark.xfail(
-    reason="emulator defect (runtime): under CPU load the real-time clock skips missed 1 kHz "
-    "ticks, and skipped ticks are lost plant time, so motion runs slow in hand time",
-    strict=False,
-)
 
 FINGER_JOINTS = ("L0", "L1", "R0", "R1", "M0", "M1")
 PALM_JOINTS = ("LP", "RP")

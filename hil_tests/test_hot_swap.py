@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from hil_tests.helpers import EMULATOR_CREEP, POSITION_PRECISION_DEG, SLOTS, Recorder, settle
+from hil_tests.helpers import POSITION_PRECISION_DEG, SLOTS, Recorder, settle
 from host_sdk.errors import CommandRejected, FingerNotPresent
 from host_sdk.events import EventKind
 
@@ -35,7 +35,6 @@ def _wait_event(hand, kind: EventKind, finger: str):
     return hand.expect_event(lambda e: e.kind is kind and e.finger == finger, EVENT_TIMEOUT_S)
 
 
-@EMULATOR_CREEP
 @pytest.mark.parametrize("target_slot", ["same", "other"])
 def test_unplug_during_motion_and_replug(hand, sim, target_slot, hil_metric) -> None:
     if hand.product_type != "3F":

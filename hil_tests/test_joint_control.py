@@ -16,7 +16,6 @@ import pytest
 
 from hil_tests.helpers import (
     CURRENT_TOLERANCE,
-    EMULATOR_CREEP,
     FINGERS,
     FORCE_TOLERANCE,
     JOINT_SPEED_DPS,
@@ -49,7 +48,6 @@ FORCE_SETTLE_S = 10.0
 """How long the force loop may take to come within its tolerance after contact, s."""
 
 
-@EMULATOR_CREEP
 @pytest.mark.parametrize("finger", ["left", "right", "middle", "palm"])
 def test_position_accuracy(hand, finger, hil_metric) -> None:
     """Every joint reaches its target within ±0.1° from either side, and stays there."""

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from hil_tests.helpers import EMULATOR_CREEP, POSITION_PRECISION_DEG, Recorder, settle
+from hil_tests.helpers import POSITION_PRECISION_DEG, Recorder, settle
 from host_sdk.events import EventKind
 from protocol.host import FaultBits
 
@@ -39,7 +39,6 @@ def _t_max(joint: int) -> float:
     return (JOINT0_CLUTCH, JOINT1_CLUTCH)[joint].max_torque_nm
 
 
-@EMULATOR_CREEP
 @pytest.mark.parametrize("joint", [0, 1])
 def test_overload_slips_reports_and_recovers(hand, sim, joint, hil_metric) -> None:
     if hand.product_type != "3F":
