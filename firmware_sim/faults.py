@@ -11,6 +11,8 @@ board's firmware::
     hand.faults.contact_force(3, 1, 0.010, 5.0)     # 5 N at 10 mm on slot 3's distal module
     hand.faults.palm_contact(0.005, -0.004, 12.0)   # 12 N on the palm module at (y, z)
     hand.faults.motor_temperature(1, 1, 85.0)
+    hand.faults.place_object("cylinder", diameter_mm=62)   # the seed's 62 mm cylinder in the hand
+    hand.faults.remove_object()
     hand.faults.supply_voltage(17.0)          # brown-out of the 24 V input
     hand.faults.can.drop(...)                 # the CAN medium's faults (firmware_sim.bus)
     hand.faults.corrupt_host_link(bit_error_rate=1e-3)
@@ -30,6 +32,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from firmware_sim.hostlink import Connection, PtyServer
+from firmware_sim.plant.grasp_object import (
+    DEFAULT_HEIGHT_M,
+    OBJECT_DAMPING_N_S_PER_M,
+    OBJECT_STIFFNESS_N_PER_M,
+    Cylinder,
+    CylinderContact,
+)
 
 if TYPE_CHECKING:
     from firmware_sim.assembly.finger_board import FingerBoard
@@ -102,6 +111,8 @@ class FaultInjector:
         self._corruptors: list[tuple[Connection, str]] = []
         self._made = 0
         self._plugs: dict[int, FingerPlug] = {}
+        self._object: Cylinder | None = None
+        self._object_contacts: dict[int, CylinderContact] = {}
 
     def _plug_of(self, finger: FingerBoard) -> FingerPlug:
         plug = self._plugs.get(id(finger))
@@ -172,6 +183,7 @@ class FaultInjector:
             self.spare.remove(finger)
         self._fingers[slot] = finger
         self._hand.main.wiring[slot].insert(finger, self._plug_of(finger))
+        self._attach_object(finger)
         log.info("finger %s plugged into slot %d", finger, slot)
         return finger
 
@@ -188,6 +200,7 @@ class FaultInjector:
         if finger is None:
             raise FaultError(f"slot {slot} is empty")
         self._hand.main.wiring[slot].remove(self._plug_of(finger))
+        self._detach_object(finger)
         self.spare.append(finger)
         log.info("finger %s pulled out of slot %d", finger, slot)
         return finger
@@ -225,6 +238,87 @@ class FaultInjector:
     def palm_contact(self, y_m: float, z_m: float, force_n: float) -> None:
         """Press ``force_n`` N on the palm module at (y, z) m (eq. 3.4's frame); 0 N removes it."""
         self._hand.call(lambda: self._hand.main.pico.plant.apply_contact(y_m, z_m, force_n))
+
+    # ---- an object in the hand ----
+
+    OBJECT_KINDS = ("cylinder",)
+    """What :meth:`place_object` can place."""
+
+    MAX_PLACEMENT_PENETRATION_M = 0.001
+    """:meth:`place_object` refuses an object that a finger already reaches into by more (m)."""
+
+    def place_object(
+        self,
+        kind: str = "cylinder",
+        *,
+        diameter_mm: float = 62.0,
+        height_mm: float = DEFAULT_HEIGHT_M * 1e3,
+        stiffness_n_per_m: float = OBJECT_STIFFNESS_N_PER_M,
+        damping_n_s_per_m: float = OBJECT_DAMPING_N_S_PER_M,
+    ) -> Cylinder:
+        """Hold a rigid object between the fingers (replacing any earlier one): closing fingers
+        press on it with their knuckle plates, the films measure it, the joints stop at it
+        (:mod:`firmware_sim.plant.grasp_object`). ``height_mm``: its axis above the joint-0
+        axes. Fingers plugged in later touch it too; a finger pulled out leaves it.
+
+        :raises FaultError: for an unknown kind, a size that does not fit between the fingers,
+            or a finger that is where the object would be (open the hand first).
+        """
+        if kind not in self.OBJECT_KINDS:
+            raise FaultError(f"unknown object kind {kind!r}; kinds: {', '.join(self.OBJECT_KINDS)}")
+        try:
+            cylinder = Cylinder(
+                diameter_m=diameter_mm / 1e3,
+                height_m=height_mm / 1e3,
+                stiffness_n_per_m=stiffness_n_per_m,
+                damping_n_s_per_m=damping_n_s_per_m,
+            )
+        except ValueError as exc:
+            raise FaultError(f"cannot place the {kind}: {exc}") from None
+
+        def run() -> Cylinder:
+            for slot, finger in sorted(self._fingers.items()):
+                q0, q1 = (j.angle_rad for j in finger.plant.joints)
+                for module in (0, 1):
+                    depth = cylinder.penetration(finger.plant, module, q0, q1)[0]
+                    if depth > self.MAX_PLACEMENT_PENETRATION_M:
+                        raise FaultError(
+                            f"the finger in slot {slot} is where the {kind} would be "
+                            f"({depth * 1e3:.1f} mm inside it); open the hand first"
+                        )
+            self._remove_object()
+            self._object = cylinder
+            for finger in self._fingers.values():
+                self._attach_object(finger)
+            log.info("%s of %.1f mm placed in the hand", kind, diameter_mm)
+            return cylinder
+
+        return self._hand.call(run)
+
+    def remove_object(self) -> None:
+        """Take the object out of the hand (no error if there is none)."""
+        self._hand.call(self._remove_object)
+
+    @property
+    def object(self) -> Cylinder | None:
+        """The object in the hand, if any."""
+        return self._object
+
+    def _remove_object(self) -> None:
+        for finger in list(self._fingers.values()):
+            self._detach_object(finger)
+        self._object = None
+
+    def _attach_object(self, finger: FingerBoard) -> None:
+        if self._object is not None and id(finger) not in self._object_contacts:
+            source = CylinderContact(self._object)
+            self._object_contacts[id(finger)] = source
+            finger.plant.add_contact_source(source)
+
+    def _detach_object(self, finger: FingerBoard) -> None:
+        source = self._object_contacts.pop(id(finger), None)
+        if source is not None:
+            finger.plant.remove_contact_source(source)
 
     def motor_temperature(self, slot: int, joint: int, celsius: float) -> None:
         """Set a motor winding's temperature now (it then follows its thermal model)."""

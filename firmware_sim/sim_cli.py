@@ -6,6 +6,7 @@
     dorahand-sim --variant 2f --tcp 127.0.0.1:0 --pty-link /tmp/DoraHand_ttyUSB
     dorahand-sim --no-pty --tcp 0.0.0.0:2020      # other machines may connect (asked for)
     dorahand-sim --can-log run.blf --seed 7 --unplug 3
+    dorahand-sim --object cylinder:62                # the seed's 62 mm cylinder between the fingers
 
 It prints one line when ready — once the palm board answers and every plugged finger is
 operational, so a host that connects on that line finds a working hand — with the URLs a host
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import signal
 import sys
@@ -125,8 +127,29 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SLOT",
         help="start with no finger in SLOT (repeatable)",
     )
+    p.add_argument(
+        "--object",
+        type=parse_object,
+        default=None,
+        metavar="KIND:DIAMETER_MM",
+        help="hold an object between the fingers, e.g. cylinder:62 (hand.faults.place_object)",
+    )
     p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
     return p
+
+
+def parse_object(text: str) -> tuple[str, float]:
+    """``KIND:DIAMETER_MM`` (e.g. ``cylinder:62``) as ``(kind, diameter_mm)``."""
+    kind, sep, size = text.partition(":")
+    try:
+        diameter_mm = float(size)
+    except ValueError:
+        diameter_mm = math.nan
+    if not sep or not kind or not math.isfinite(diameter_mm):
+        raise argparse.ArgumentTypeError(
+            f"expected KIND:DIAMETER_MM (e.g. cylinder:62), got {text!r}"
+        )
+    return kind, diameter_mm
 
 
 def config_from_args(args: argparse.Namespace) -> HandConfig:
@@ -223,6 +246,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"dorahand-sim: {exc}", file=sys.stderr)
         return 2
 
+    if args.object is not None:
+        from firmware_sim.faults import FaultError
+
+        kind, diameter_mm = args.object
+        try:
+            hand.faults.place_object(kind, diameter_mm=diameter_mm)
+        except FaultError as exc:
+            hand.stop()
+            print(f"dorahand-sim: --object: {exc}", file=sys.stderr)
+            return 2
     stop = threading.Event()
 
     def on_signal(signum: int, frame: FrameType | None) -> None:

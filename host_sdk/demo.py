@@ -20,8 +20,11 @@ from host_sdk.vendor import gesture
 
 __all__ = ["DemoResult", "main", "scripted_grasp"]
 
-PREGRASP_DEG = {"L0": 30.0, "R0": 30.0, "M0": 30.0, "L1": 20.0, "R1": 20.0, "M1": 20.0}
-"""Pre-grasp pose, °: fingers half closed around the object's place (an assumption)."""
+PREGRASP_DEG = {"L0": 10.0, "R0": 10.0, "M0": 10.0, "L1": 30.0, "R1": 30.0, "M1": 30.0}
+"""Pre-grasp pose, °: fingers open around the object's place (an assumption): the emulator's
+62 mm cylinder (firmware_sim/plant/grasp_object.py) is first touched by the proximal knuckles at
+joint 0 ≈ 26°, and then by the distal ones at joint 1 ≈ 64°, so this pose is clear of it (16°,
+about 9 mm, at the proximal plate) and the current-mode close lands on it."""
 
 GRASP_CURRENTS_MA = (150.0, 100.0)
 """Closing currents of joint 0 and joint 1, mA: the seed's largest dataset current, 150 mA, on
@@ -111,6 +114,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m host_sdk.demo", description=__doc__)
     parser.add_argument("--url", required=True, help="the hand, e.g. tcp://127.0.0.1:2020")
     parser.add_argument("--hold", type=float, default=HOLD_S, help="hold time, s (1)")
+    parser.add_argument(
+        "--object",
+        default=None,
+        help="the object the hand was given (e.g. cylinder:62), for the report; none: no object",
+    )
     args = parser.parse_args(argv)
     from host_sdk.errors import DoraHandError
 
@@ -121,8 +129,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
     print(f"demo done: {result.states} states, peak grasp force {result.peak_force_mn:.0f} mN")
-    if result.peak_force_mn < 1.0:
-        print("demo: no object between the fingers (the emulator has none here): closed on air")
+    if args.object is None:
+        if result.peak_force_mn < 1.0:
+            print("demo: no object between the fingers: closed on air")
+    elif result.peak_force_mn < 1.0:
+        print(f"demo: the fingers closed on a {args.object} but no tactile module felt it")
+        return 1
+    else:
+        print(f"demo: grasped the {args.object} (sum of the tactile modules while holding)")
     return 0
 
 

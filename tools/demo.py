@@ -1,7 +1,8 @@
 """``make demo``: start the emulated hand, run the scripted grasp through the SDK, stop the hand.
 
 The emulator runs as its own process (``dorahand-sim``, here as ``python -m firmware_sim.sim_cli``)
-exactly as a user would start it; the demo connects to it over TCP by the URL printed in its ready
+exactly as a user would start it, with the seed's 62 mm cylinder between the fingers
+(``--object cylinder:62``); the demo connects to it over TCP by the URL printed in its ready
 line, like any host program would connect to a real hand, and runs
 :func:`host_sdk.demo.scripted_grasp` (open, pre-grasp in position mode, close in current mode,
 hold, release) while printing live state.
@@ -23,6 +24,9 @@ log = logging.getLogger("tools.demo")
 
 READY_TIMEOUT_S = 60.0
 """How long to wait for the emulator's ready line (a cold start imports numpy, python-can)."""
+
+DEMO_OBJECT = "cylinder:62"
+"""The object the demo grasps: the seed's 62 mm payload-test cylinder (hand-spec §1)."""
 
 _TCP_URL = re.compile(r"tcp://[0-9.]+:\d+")
 
@@ -84,6 +88,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m tools.demo", description=__doc__)
     parser.add_argument("--hold", type=float, default=1.0, help="hold time of the grasp, s")
     parser.add_argument("--variant", choices=("3f", "2f"), default="3f", help="hand variant")
+    parser.add_argument(
+        "--object",
+        default=DEMO_OBJECT,
+        help=f"object between the fingers, KIND:DIAMETER_MM (default {DEMO_OBJECT}); "
+        "'none' closes on air",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
@@ -91,12 +101,18 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     t0 = time.monotonic()
     try:
-        proc, url = start_emulator(["--no-pty", "--variant", args.variant])
+        sim_args = ["--no-pty", "--variant", args.variant]
+        if args.object != "none":
+            sim_args += ["--object", args.object]
+        proc, url = start_emulator(sim_args)
     except DemoError as exc:
         print(f"demo: {exc}", file=sys.stderr)
         return 1
     try:
-        status = demo.main(["--url", url, "--hold", str(args.hold)])
+        demo_args = ["--url", url, "--hold", str(args.hold)]
+        if args.object != "none":
+            demo_args += ["--object", args.object]
+        status = demo.main(demo_args)
     finally:
         sim_status = stop_emulator(proc)
     print(f"demo: emulator stopped (exit {sim_status}); {time.monotonic() - t0:.1f} s in all")
