@@ -426,7 +426,11 @@ class Soak:
             return
         slot = self.rng.choice(occupied)
         joint = self.rng.randrange(2)
-        torque = self._clutch[joint] * OVERLOAD_FACTOR * self.rng.choice((1, -1))
+        # Push away from the nearer hard stop: a joint resting on its stop bears a torque towards
+        # it through the stop, not through the clutch, and rightly does not slip.
+        angle = self.emu.call(lambda: faults.finger(slot).plant.joints[joint].angle_rad)
+        sign = -1.0 if angle > 0.0 else 1.0
+        torque = self._clutch[joint] * OVERLOAD_FACTOR * sign
         faults.external_torque(slot, joint, torque)
         try:
             self._expect(EventKind.OVERLOAD)
