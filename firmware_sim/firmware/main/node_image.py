@@ -8,6 +8,7 @@ The main board does not see a finger's plant; it sees TELEMETRY_POS / TELEMETRY_
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -57,8 +58,13 @@ waited in a TX buffer through a bus-off can arrive after the FAULT frame of the 
 bring back a state the node has left."""
 
 
+@functools.lru_cache(maxsize=256)
 def host_fault_bits(flags: int) -> FaultBits:
-    """CAN :class:`FaultFlag` bits → the host link's :class:`FaultBits`."""
+    """CAN :class:`FaultFlag` bits → the host link's :class:`FaultBits`.
+
+    Cached: the state report maps every finger's flags 60 times a second, and the flag enums'
+    ``&``/``|`` cost ~1 µs each (a handful of distinct values occur in practice).
+    """
     out = FaultBits.NONE
     for can_bit, host_bit in _FAULT_MAP:
         if flags & can_bit:
