@@ -11,20 +11,19 @@ Regenerate with ``python -m protocol.can.vectors`` (writes the file; ``--check``
 
 from __future__ import annotations
 
-import argparse
-import json
 import random
 import struct
 import sys
 from pathlib import Path
 from typing import Any
 
+from protocol import vectorfile
 from protocol.can.catalogue import MESSAGES, MessageDef, SignalDef
 from protocol.can.codec import decode, encode
 
 __all__ = ["VECTORS_PATH", "generate", "load", "render"]
 
-VECTORS_PATH = Path(__file__).resolve().parent.parent / "vectors" / "can.json"
+VECTORS_PATH = vectorfile.VECTORS_DIR / "can.json"
 SEED = 2020
 """Seed of the random mix (the hand's TCP port, for want of a better number)."""
 
@@ -88,32 +87,19 @@ def generate() -> list[Vector]:
 
 def render(vectors: list[Vector] | None = None) -> str:
     """The file's text: a JSON list, one vector per line."""
-    vectors = generate() if vectors is None else vectors
-    return "[\n" + ",\n".join(json.dumps(v) for v in vectors) + "\n]\n"
+    return vectorfile.render(generate() if vectors is None else vectors)
 
 
 def load(path: Path = VECTORS_PATH) -> list[Vector]:
     """The committed vectors."""
-    data = json.loads(path.read_text(encoding="utf-8"))
-    assert isinstance(data, list)
-    return data
+    return vectorfile.load(path)
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m protocol.can.vectors [--check]``."""
-    parser = argparse.ArgumentParser(prog="python -m protocol.can.vectors", description=__doc__)
-    parser.add_argument("--check", action="store_true", help="exit 1 if the file is out of date")
-    args = parser.parse_args(argv)
-    text = render()
-    if args.check:
-        current = VECTORS_PATH.read_text(encoding="utf-8") if VECTORS_PATH.exists() else ""
-        if current != text:
-            print(f"{VECTORS_PATH} is out of date: run python -m protocol.can.vectors")
-            return 1
-        return 0
-    VECTORS_PATH.write_text(text, encoding="utf-8")
-    print(f"wrote {len(generate())} vectors to {VECTORS_PATH}")
-    return 0
+    """``python -m protocol.can.vectors [--check]``: write (or compare) the vectors file."""
+    return vectorfile.main(
+        argv, module="protocol.can.vectors", path=VECTORS_PATH, generate=generate
+    )
 
 
 if __name__ == "__main__":

@@ -21,16 +21,14 @@ checks ours and fails when the file is out of date. Regenerate with
 
 from __future__ import annotations
 
-import argparse
 import enum
-import json
 import struct
 import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from protocol import errors
+from protocol import errors, vectorfile
 from protocol import params as catalogue
 from protocol.host import messages as m
 from protocol.host.codes import RejectCode, reject_code_for
@@ -66,7 +64,7 @@ __all__ = [
     "render",
 ]
 
-VECTORS_PATH = Path(__file__).resolve().parent.parent / "vectors" / "host.json"
+VECTORS_PATH = vectorfile.VECTORS_DIR / "host.json"
 Vector = dict[str, Any]
 
 
@@ -384,15 +382,12 @@ def generate() -> list[Vector]:
 
 def render(vectors: list[Vector] | None = None) -> str:
     """The file's text: a JSON list, one vector per line."""
-    vectors = generate() if vectors is None else vectors
-    return "[\n" + ",\n".join(json.dumps(v, ensure_ascii=False) for v in vectors) + "\n]\n"
+    return vectorfile.render(generate() if vectors is None else vectors)
 
 
 def load(path: Path = VECTORS_PATH) -> list[Vector]:
     """The committed vectors."""
-    data = json.loads(path.read_text(encoding="utf-8"))
-    assert isinstance(data, list)
-    return data
+    return vectorfile.load(path)
 
 
 def error_class(name: str) -> type[errors.ProtocolError]:
@@ -405,19 +400,9 @@ def error_class(name: str) -> type[errors.ProtocolError]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m protocol.host.vectors [--check]``: write (or compare) the vectors file."""
-    parser = argparse.ArgumentParser(prog="python -m protocol.host.vectors", description=__doc__)
-    parser.add_argument("--check", action="store_true", help="only compare; exit 1 if stale")
-    args = parser.parse_args(argv)
-    text = render()
-    if args.check:
-        current = VECTORS_PATH.read_text(encoding="utf-8") if VECTORS_PATH.exists() else ""
-        if current != text:
-            print(f"{VECTORS_PATH} is out of date; run python -m protocol.host.vectors")
-            return 1
-        return 0
-    VECTORS_PATH.write_text(text, encoding="utf-8")
-    print(f"wrote {len(generate())} vectors to {VECTORS_PATH}")
-    return 0
+    return vectorfile.main(
+        argv, module="protocol.host.vectors", path=VECTORS_PATH, generate=generate
+    )
 
 
 if __name__ == "__main__":

@@ -13,14 +13,12 @@ Regenerate with ``python -m protocol.spi.vectors`` (``--check`` only compares);
 
 from __future__ import annotations
 
-import argparse
-import json
 import struct
 import sys
 from pathlib import Path
 from typing import Any
 
-from protocol import errors
+from protocol import errors, vectorfile
 from protocol.host.enums import FaultBits, JointMode
 from protocol.host.vectors import fields_of
 from protocol.spi.crc8 import crc8
@@ -41,7 +39,7 @@ from protocol.spi.frames import (
 
 __all__ = ["VECTORS_PATH", "examples", "generate", "load", "malformed", "render"]
 
-VECTORS_PATH = Path(__file__).resolve().parent.parent / "vectors" / "spi.json"
+VECTORS_PATH = vectorfile.VECTORS_DIR / "spi.json"
 Vector = dict[str, Any]
 
 
@@ -164,32 +162,19 @@ def generate() -> list[Vector]:
 
 def render(vectors: list[Vector] | None = None) -> str:
     """The file's text: a JSON list, one vector per line."""
-    vectors = generate() if vectors is None else vectors
-    return "[\n" + ",\n".join(json.dumps(v, ensure_ascii=False) for v in vectors) + "\n]\n"
+    return vectorfile.render(generate() if vectors is None else vectors)
 
 
 def load(path: Path = VECTORS_PATH) -> list[Vector]:
     """The committed vectors."""
-    data = json.loads(path.read_text(encoding="utf-8"))
-    assert isinstance(data, list)
-    return data
+    return vectorfile.load(path)
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m protocol.spi.vectors [--check]``: write (or compare) the vectors file."""
-    parser = argparse.ArgumentParser(prog="python -m protocol.spi.vectors", description=__doc__)
-    parser.add_argument("--check", action="store_true", help="only compare; exit 1 if stale")
-    args = parser.parse_args(argv)
-    text = render()
-    if args.check:
-        current = VECTORS_PATH.read_text(encoding="utf-8") if VECTORS_PATH.exists() else ""
-        if current != text:
-            print(f"{VECTORS_PATH} is out of date; run python -m protocol.spi.vectors")
-            return 1
-        return 0
-    VECTORS_PATH.write_text(text, encoding="utf-8")
-    print(f"wrote {len(generate())} vectors to {VECTORS_PATH}")
-    return 0
+    return vectorfile.main(
+        argv, module="protocol.spi.vectors", path=VECTORS_PATH, generate=generate
+    )
 
 
 if __name__ == "__main__":
