@@ -582,6 +582,31 @@ def wire(spec: Spec, default: Any = dataclasses.MISSING) -> Any:
 _FIELD_CHECKS: dict[type, tuple[tuple[str, Callable[[Any, str], Any], str], ...]] = {}
 """Per record class: its fields' checks with their error contexts (see Record.__post_init__)."""
 
+Quantiser = Callable[[Any], Any]
+_QUANTISERS: dict[type, tuple[tuple[str, Quantiser | None], ...]] = {}
+"""Per record class: what :meth:`Record.trusted` does to each field (None: taken as it is)."""
+
+
+def _quantiser(spec: Spec, where: str) -> Quantiser | None:
+    """The canonical form of an in-range value of ``spec`` (what ``check`` returns for it); a
+    value of an unexpected type goes through ``check`` itself."""
+    if isinstance(spec, Scalar):
+        scale, digits, check = spec.scale, spec.digits, spec.check
+        if scale is not None:
+            return lambda value: (
+                round(round(value / scale) * scale, digits)
+                if type(value) is float or type(value) is int
+                else check(value, where)
+            )
+        kind = int if spec.enum is None else spec.enum
+        return lambda value: value if type(value) is kind else check(value, where)
+    if isinstance(spec, Array):
+        item = _quantiser(spec.item, f"{where}[]")
+        if item is None:
+            return tuple
+        return lambda value: tuple([item(v) for v in value])
+    return None  # a Nested or Optional record was built (and checked or trusted) already
+
 
 class Record:
     """Base of every wire record: validated, quantised and frozen at construction.
@@ -617,6 +642,31 @@ class Record:
 
     def _check(self) -> None:
         """Cross-field rules; override where needed."""
+
+    @classmethod
+    def trusted(cls: type[R], *values: Any) -> R:
+        """A record from values its (firmware) builder already keeps in range, fields in order.
+
+        Like ``CanFrame.trusted``: for records the hand builds itself from state it holds in
+        range (the 60 Hz state report: ~20 records a sample). Values are quantised to the wire
+        step and enum fields converted exactly as construction does, and cross-field rules still
+        run, so the record equals ``cls(*values)``; only the per-field type and range checks are
+        skipped (a value out of range would still fail loudly, in ``struct`` at encode). Anything
+        that comes from a wire or a user goes through the validating constructor or ``decode``.
+        """
+        quantisers = _QUANTISERS.get(cls)
+        if quantisers is None:
+            quantisers = _QUANTISERS[cls] = tuple(
+                (name, _quantiser(spec, f"{cls.__name__}.{name}")) for name, spec in cls._specs
+            )
+        if len(values) != len(quantisers):
+            raise TypeError(f"{cls.__name__}.trusted takes {len(quantisers)} values")
+        obj = object.__new__(cls)
+        setattr_ = object.__setattr__
+        for (name, quantise), value in zip(quantisers, values, strict=True):
+            setattr_(obj, name, value if quantise is None else quantise(value))
+        obj._check()
+        return obj
 
     @classmethod
     def layout(cls) -> cs.Construct:

@@ -82,6 +82,45 @@ def test_struct_packer_gives_the_construct_layouts_bytes(cls, data) -> None:
     assert encode(msg) == bytes(cls.compiled().build(msg.to_raw()))
 
 
+_REPORT_RECORDS = [JointState, KnuckleContact, FingerState, PalmState]
+
+
+@pytest.mark.parametrize("cls", _REPORT_RECORDS, ids=lambda c: c.__name__)
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_trusted_records_equal_validated_ones(cls, data) -> None:
+    msg = data.draw(records(cls))
+    values = [getattr(msg, name) for name, _ in cls.specs()]
+    assert cls.trusted(*values) == msg
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    pos=st.floats(-327.67, 327.67),
+    vel=st.floats(-3276.7, 3276.7),
+    cur=st.floats(-32767, 32767),
+    temp=st.floats(-3276.7, 3276.7),
+)
+def test_trusted_quantises_like_the_constructor(pos, vel, cur, temp) -> None:
+    validated = JointState(JointMode.VELOCITY, pos, vel, cur, temp)
+    trusted = JointState.trusted(JointMode.VELOCITY, pos, vel, cur, temp)
+    assert trusted == validated
+    assert encode_payload_of(trusted) == encode_payload_of(validated)
+
+
+def encode_payload_of(rec: JointState) -> bytes:
+    return bytes(JointState.compiled().build(rec.to_raw()))
+
+
+def test_trusted_still_converts_and_checks_unexpected_types() -> None:
+    j = JointState.trusted(int(JointMode.POSITION), 1, 2, 3, 4)  # a plain int mode: converted
+    assert j.mode is JointMode.POSITION
+    with pytest.raises(RangeError):
+        JointState.trusted(JointMode.POSITION, "12", 0.0, 0.0, 0.0)  # not a number: checked
+    with pytest.raises(TypeError):
+        JointState.trusted(JointMode.POSITION, 1.0)
+
+
 @pytest.mark.parametrize("cls", ALL_CLASSES, ids=lambda c: c.__name__)
 def test_every_message_fits_the_maximum_payload(cls) -> None:
     assert cls.wire_size()[1] <= MAX_PAYLOAD, cls.__name__

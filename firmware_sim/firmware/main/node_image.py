@@ -77,7 +77,7 @@ def knuckle_contact(f0_mn: float, f1_mn: float, module: int) -> messages.Knuckle
     x0, x1 = _MODULE_STRUTS_MM[module]
     fc = f0_mn + f1_mn
     xc = (f0_mn * x0 + f1_mn * x1) / fc if fc > 0 else 0.0
-    return messages.KnuckleContact(force_mn=min(fc, 65535.0), position_mm=round(xc, 2))
+    return messages.KnuckleContact.trusted(min(fc, 65535.0), round(xc, 2))  # in range: eq. 3.3
 
 
 @dataclass
@@ -175,24 +175,29 @@ class FingerImage:
         return bits
 
     def finger_state(self, slot: int, *, silent: bool = False) -> messages.FingerState:
-        """This node as the host link's FingerState."""
+        """This node as the host link's FingerState.
+
+        Built with ``trusted`` (quantised, not range-checked again, 60 times a second): every
+        value is clipped to its host range here, or comes from a CAN signal whose range lies
+        inside it.
+        """
         joints = tuple(
-            messages.JointState(
-                mode=_CAN_TO_HOST_MODE[j.mode],
-                position_deg=_clip(j.angle_deg, 327.67),
-                velocity_dps=_clip(j.velocity_dps, 3276.7),
-                current_ma=_clip(j.current_ma, 32767),
-                temperature_c=_clip(j.temperature_c, 3276.7),
+            messages.JointState.trusted(
+                _CAN_TO_HOST_MODE[j.mode],
+                _clip(j.angle_deg, 327.67),
+                _clip(j.velocity_dps, 3276.7),
+                _clip(j.current_ma, 32767),
+                _clip(j.temperature_c, 3276.7),
             )
             for j in self.joints
         )
         ch = self.channels_mn
-        return messages.FingerState(
-            slot=slot,
-            faults=self.host_faults(silent=silent),
-            joints=(joints[0], joints[1]),
-            channels=(ch[0], ch[1], ch[2], ch[3]),
-            modules=(knuckle_contact(ch[0], ch[1], 0), knuckle_contact(ch[2], ch[3], 1)),
+        return messages.FingerState.trusted(
+            slot,
+            self.host_faults(silent=silent),
+            (joints[0], joints[1]),
+            (ch[0], ch[1], ch[2], ch[3]),
+            (knuckle_contact(ch[0], ch[1], 0), knuckle_contact(ch[2], ch[3], 1)),
         )
 
 

@@ -205,13 +205,11 @@ class PicoMaster:
         status = self._decoded()
         if status is None:
             return None
+        # ``trusted`` (60 Hz): the status was range-checked by decode_status, and the estimate's
+        # force and contact are clipped to their host ranges below.
         joints = tuple(
-            messages.JointState(
-                mode=j.mode,
-                position_deg=j.position_deg,
-                velocity_dps=j.velocity_dps,
-                current_ma=j.current_ma,
-                temperature_c=float(t),
+            messages.JointState.trusted(
+                j.mode, j.position_deg, j.velocity_dps, j.current_ma, float(t)
             )
             for j, t in zip(status.joints, status.temperature_c, strict=True)
         )
@@ -220,13 +218,13 @@ class PicoMaster:
         faults = status.faults
         if status.state is PicoState.BOOT:
             faults |= FaultBits.COMM_TIMEOUT  # readings not yet valid
-        return messages.PalmState(
-            faults=faults,
-            joints=(joints[0], joints[1]),
-            channels=(ch[0], ch[1], ch[2], ch[3]),
-            force_mn=min(65535.0, round(est.force_n * 1e3)),
-            contact_y_mm=_mm(est.y_m),
-            contact_z_mm=_mm(est.z_m),
+        return messages.PalmState.trusted(
+            faults,
+            (joints[0], joints[1]),
+            (ch[0], ch[1], ch[2], ch[3]),
+            max(0.0, min(65535.0, round(est.force_n * 1e3))),
+            _mm(est.y_m),
+            _mm(est.z_m),
         )
 
     # ---- the transfer ----
