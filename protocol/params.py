@@ -146,10 +146,12 @@ _PID_ASSUMED: dict[str, tuple[float, float, float, float, str, str]] = {
     "position": (8.0, 0.5, 0.05, 2.0, "(°/s)/°", "°"),
     "velocity": (1.5, 0.2, 0.0, 30.0, "mA/(°/s)", "°/s"),
     "current": (0.4, 0.05, 0.0, 50.0, "duty/mA", "mA"),
-    "force": (0.05, 0.01, 0.0, 300.0, "mA/mN", "mN"),
+    "force": (0.023, 0.0029, 0.00057, 1000.0, "(°/s)/mN", "mN"),
 }
 """Assumed PID gains: the vendor's values are not public. The cascade is position → velocity →
-current (→ PWM duty counts); force → current. Tune per plant; the CPA service adjusts them."""
+current (→ PWM duty counts); force → speed
+(admittance: the force loop asks the velocity loop). Tune per plant; the CPA service adjusts
+them."""
 
 _FIT_TABLES = {
     # table: (default segments, input span, range unit, offset unit, what it maps)

@@ -48,6 +48,17 @@ loop asks for no speed and empties its integral, so a joint held by static frict
 its target is not wound loose into a stick-slip hunt (see :mod:`.pid`). Assumption: well inside
 the spec's ±0.1° precision (hand-spec §1), and a few counts above the Hall sensor's noise."""
 
+FORCE_APPROACH_SPEED_RAD_S = math.radians(20.0)
+"""Most speed the force loop asks for, rad/s (20 °/s; assumption). In free space the force error
+is the whole target and the loop saturates here, so the finger meets the object at this speed
+whatever the target (it used to be the force gain × the target: 34 °/s at 5 N, 70 °/s at 10 N),
+and the force-error law takes over on contact once ``kp·e`` falls below it."""
+
+FORCE_RATE_FILTER_S = 0.004
+"""Time constant of the low-pass on the measured force rate that the force loop's derivative
+(on the measurement) damps with, s (assumption: 4 ms, above the film's sample noise and well
+inside the contact's force rise)."""
+
 
 class ControlMode(IntEnum):
     """Joint control modes, numbered as in the vendor SDK; ``OFF`` = bridge off (coast)."""
@@ -96,12 +107,14 @@ class JointCascade:
         separation: bool = True,
         velocity_filter_s: float = 0.0,
         position_dead_band_rad: float = POSITION_DEAD_BAND_RAD,
+        force_approach_speed_rad_s: float = FORCE_APPROACH_SPEED_RAD_S,
     ) -> None:
         self.limits = limits
         self.dt = dt
         self.emf_v_per_rad_s = emf_feedforward_v_per_rad_s
         self.resistance_ohm = resistance_feedforward_ohm
         self.supply_v = supply_v
+        self.force_approach_speed_rad_s = force_approach_speed_rad_s
         big = 1e9
         self.position = IntegralSeparatedPid(
             gains.position,
@@ -128,6 +141,7 @@ class JointCascade:
             output_limits=(-big, big),
             separation=separation,
             transfer_into_integral=False,
+            derivative_filter_s=FORCE_RATE_FILTER_S,
         )
         self.mode = ControlMode.OFF
         self.target = 0.0
@@ -224,7 +238,8 @@ class JointCascade:
                 v_ref = pos.update(self.target, angle)
             elif mode is ControlMode.FORCE:
                 f = self.force
-                f.out_min, f.out_max = -vmax, vmax
+                v_f = min(vmax, self.force_approach_speed_rad_s)
+                f.out_min, f.out_max = -v_f, v_f
                 v_ref = f.update(self.target, force)
             else:
                 v_ref = self.target

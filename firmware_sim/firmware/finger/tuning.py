@@ -4,7 +4,9 @@ The firmware knows its motors as their datasheets give them (nominal resistance,
 gear ratio); these feed the current loop's feed-forward. The gains are the board's factory
 calibration (the vendor's values are not public; these were tuned on the plant in
 :mod:`firmware_sim.plant`, see docs/finger.md): a velocity loop of about 40 rad/s bandwidth,
-a position loop of 8 /s, a current loop that corrects the feed-forward, and a force loop.
+a position loop of 8 /s, a current loop that corrects the feed-forward, and a force loop
+(kp 0.4 (rad/s)/N, ki 0.05, kd 0.01 rad/N on the filtered force rate, output capped at the
+20 °/s approach speed; tuned on 5 and 10 kN/m obstacles, see docs/finger.md).
 Integral bands: 2° (position), 120 °/s (velocity: wider than the speed limit, so that a joint
 pushed back under load still gets its integral), 300 mA (current), 1 N (force).
 """
@@ -84,7 +86,7 @@ def factory_gains(joint: int) -> CascadeGains:
         position=PidGains(kp=15.0, ki=10.0, kd=0.0, integral_band=math.radians(2.0)),
         velocity=PidGains(kp=kpv, ki=4.0 * kpv, kd=0.0, integral_band=math.radians(120.0)),
         current=PidGains(kp=0.5 * r_over_v, ki=200.0 * r_over_v, integral_band=0.300),
-        force=PidGains(kp=0.12, ki=0.05, kd=0.0, integral_band=1.0),
+        force=PidGains(kp=0.4, ki=0.05, kd=0.01, integral_band=1.0),
     )
 
 
