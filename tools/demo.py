@@ -35,8 +35,14 @@ class DemoError(RuntimeError):
     """The emulator did not start, or stopped before it was ready."""
 
 
-def start_emulator(extra_args: Sequence[str] = ()) -> tuple[subprocess.Popen[str], str]:
-    """Start ``dorahand-sim`` on a free loopback port; return the process and its TCP URL."""
+def start_emulator(
+    extra_args: Sequence[str] = (), *, echo: bool = True
+) -> tuple[subprocess.Popen[str], str]:
+    """Start ``dorahand-sim`` on a free loopback port; return the process and its TCP URL.
+
+    ``echo``: print the emulator's ready line and later output (the demo does; a benchmark, whose
+    stdout is a table or one JSON object, does not).
+    """
     cmd = [sys.executable, "-m", "firmware_sim.sim_cli", "--tcp", "127.0.0.1:0", *extra_args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert proc.stdout is not None
@@ -53,9 +59,10 @@ def start_emulator(extra_args: Sequence[str] = ()) -> tuple[subprocess.Popen[str
                 match = _TCP_URL.search(line) if "ready" in line else None
                 if match:
                     found.append(match.group(0))
-                    print(line, flush=True)
+                    if echo:
+                        print(line, flush=True)
                     ready.set()
-            else:
+            elif echo:
                 print(f"[sim] {line}", flush=True)
         ready.set()
 

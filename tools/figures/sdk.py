@@ -154,7 +154,7 @@ def control_loop_jitter_p99_ms() -> Measurement:
         error = 20.0 - state.joints["L0"].position_deg
         return JointCommand.create("current", {"L0": max(-200.0, min(200.0, 15.0 * error))})
 
-    proc, url = start_emulator(["--no-pty"])
+    proc, url = start_emulator(["--no-pty"], echo=False)
     try:
         with Hand.connect(url, client_name="bench") as hand:
             stats = ControlLoop(hand, hold_l0_at_20, rate_hz=LOOP_RATE_HZ).run(
