@@ -59,8 +59,8 @@ def test_hostile_stream_is_refused_and_session_survives(hand_url, hil_metric) ->
         data, codes, acks = _hostile_stream()
         link.drop_replies()
         rejects_before = link.received["Reject"]
-        for i in range(0, len(data), 97):  # odd-sized writes: frames straddle reads
-            link.send_raw(data[i : i + 97])
+        # odd-sized writes (frames straddle reads), with no heartbeat between them
+        link.send_raw_paced(data, chunk_bytes=97)
         probe = link.request(m.QueryProductType(), 2.0)
         assert isinstance(probe, m.ProductTypeReply), f"the session died: {probe}"
         time.sleep(0.05)

@@ -17,6 +17,7 @@ values and requests from a second client on purpose. :class:`RawLink` speaks the
         welcome = link.hello()
         reply = link.request(messages.QueryReportRate())      # -> ReportRate or Reject
         link.send_raw(bytes.fromhex("a55a..."))               # anything at all
+        link.send_raw_paced(frame, chunk_bytes=1, gap_s=0.001)  # split, nothing in between
 """
 
 from __future__ import annotations
@@ -143,9 +144,34 @@ class RawLink:
         return seq
 
     def send_raw(self, data: bytes) -> None:
-        """Write ``data`` as it is (malformed frames, garbage)."""
+        """Write ``data`` as it is (malformed frames, garbage), in one write.
+
+        Frames from other threads (the heartbeats) go before or after it, never inside it. To
+        write one stream in several pieces, use :meth:`send_raw_paced`: separate ``send_raw``
+        calls may have a heartbeat between them, which splits a frame across them in two.
+        """
         with self._send_lock:
             self.transport.write(data)
+
+    def send_raw_paced(self, data: bytes, *, chunk_bytes: int = 1, gap_s: float = 0.0) -> None:
+        """Write ``data`` in writes of ``chunk_bytes`` bytes, ``gap_s`` seconds apart.
+
+        The link's send lock is held throughout, so no other frame (a heartbeat from
+        :attr:`heartbeats`) lands between the pieces: the device receives exactly ``data``,
+        split across reads. Heartbeats due meanwhile wait, for about ``len(data) / chunk_bytes
+        * gap_s`` seconds (keep that well inside the watchdog's timeout).
+
+        :raises ValueError: ``chunk_bytes`` < 1 or a negative ``gap_s``.
+        """
+        if chunk_bytes < 1:
+            raise ValueError(f"chunk_bytes must be at least 1, got {chunk_bytes}")
+        if gap_s < 0:
+            raise ValueError(f"gap_s must not be negative, got {gap_s}")
+        with self._send_lock:
+            for i in range(0, len(data), chunk_bytes):
+                if i and gap_s:
+                    time.sleep(gap_s)
+                self.transport.write(data[i : i + chunk_bytes])
 
     def request(
         self, msg: messages.Message, timeout: float = DEFAULT_REPLY_TIMEOUT_S

@@ -31,6 +31,9 @@ GRACE_S = 0.02
 VECTOR_SEQ = 1
 """The sequence number every malformed golden vector carries."""
 
+BYTE_GAP_S = 0.001
+"""Pause between the single-byte writes of ``byte_at_a_time``, s (frames straddle reads)."""
+
 GARBAGE_BYTES = 4096
 GARBAGE_SEED = 7
 
@@ -154,9 +157,9 @@ def byte_at_a_time(ctx: Context) -> str:
     link = ctx.link
     seq = link.next_seq()
     frame = encode_message(m.QueryMainVersion(), seq)
-    for b in frame:
-        link.send_raw(bytes([b]))
-        time.sleep(0.001)
+    # One paced write: the link's heartbeats wait until the whole frame is out (one sent
+    # between two of its bytes would corrupt it, and rightly go unanswered).
+    link.send_raw_paced(frame, chunk_bytes=1, gap_s=BYTE_GAP_S)
     got = link.wait_reply(seq, ctx.reply_timeout_s)
     if not isinstance(got, m.MainVersion):
         raise CheckFailed(describe(got), "MainVersion")
