@@ -5,7 +5,7 @@ would on the bench — the slot connector, the plant, the CAN wire, the host lin
 board's firmware::
 
     finger = hand.faults.unplug(2)            # pull the finger out of slot 2 (returns it)
-    hand.faults.plug(3, finger)               # … and push it into slot 3
+    hand.faults.plug(3, finger)               # … and push it into slot 3 (if it is empty)
     hand.faults.plug(2)                       # a fresh finger into slot 2
     hand.faults.external_torque(1, 0, 0.8)    # 0.8 N·m on slot 1's joint 0
     hand.faults.contact_force(3, 1, 0.010, 5.0)     # 5 N at 10 mm on slot 3's distal module
@@ -14,7 +14,7 @@ board's firmware::
     hand.faults.place_object("cylinder", diameter_mm=62)   # the seed's 62 mm cylinder in the hand
     hand.faults.remove_object()
     hand.faults.supply_voltage(17.0)          # brown-out of the 24 V input
-    hand.faults.can.drop(...)                 # the CAN medium's faults (firmware_sim.bus)
+    hand.faults.can.corrupt(sender="slot1", count=20)  # the CAN medium's faults (bus)
     hand.faults.corrupt_host_link(bit_error_rate=1e-3)
     hand.faults.disconnect_host("tcp")        # cut every TCP client (or "pty": a USB unplug)
 

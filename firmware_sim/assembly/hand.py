@@ -4,10 +4,10 @@
 
     from firmware_sim.assembly.hand import VirtualHand
 
-    with VirtualHand.start() as hand:              # 3F, virtual time, TCP on a free port, a pty
+    with VirtualHand.start({"variant": "3f", "plugged": [1, 2]}) as hand:  # slot 3 empty
         print(hand.urls)                           # {'tcp': 'tcp://127.0.0.1:40123', 'serial': …}
         hand.advance(0.5)                          # fingers detected, soft-started, booted
-        hand.faults.unplug(2)                      # hot swap out …
+        finger = hand.faults.unplug(2)             # hot swap out …
         hand.advance(0.1)
         hand.faults.plug(3, finger)                # … and into another slot
 

@@ -9,6 +9,7 @@ emulator listening on every interface would let anyone on the network move the h
 from __future__ import annotations
 
 import contextlib
+import errno
 import ipaddress
 import logging
 import socket
@@ -118,8 +119,15 @@ class TcpServer(ByteStreamServer):
             sock.listen(16)
         except OSError as exc:
             sock.close()
+            hint = (
+                " (is another dorahand-sim running? --tcp HOST:0 picks a free port)"
+                if exc.errno == errno.EADDRINUSE
+                else ""
+            )
             raise OSError(
-                exc.errno, f"cannot listen on {self.host}:{self.port} for the host link: {exc}"
+                exc.errno,
+                f"cannot listen on {self.host}:{self.port} for the host link: "
+                f"{exc.strerror or exc}{hint}",
             ) from exc
         sock.setblocking(False)
         self._sock = sock
