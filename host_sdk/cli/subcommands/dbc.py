@@ -21,6 +21,8 @@ def _run(args: argparse.Namespace) -> int:
     else:
         # cantools writes DBC files in cp1252; the catalogue's text is ASCII, so either reads it
         Path(args.output).write_text(text, encoding="cp1252")
+        messages = text.count("\nBO_ ")
+        print(f"wrote {args.output}: {messages} CAN messages", file=sys.stderr)
     return 0
 
 
