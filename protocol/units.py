@@ -39,7 +39,7 @@ def _to_wire(value: float, lsb: float) -> int:
     return round(value / lsb)
 
 
-def _from_wire(counts: int, lsb: float) -> float:
+def _from_wire(counts: float, lsb: float) -> float:
     # Divide by the whole number of counts per unit rather than multiply by the LSB: 700 / 1000
     # is exactly the double nearest 0.7, while 700 * 0.001 is not (a limit check of "700 mA <=
     # 0.7 A" must pass).
@@ -51,7 +51,7 @@ def rad_to_wire(angle_rad: float) -> int:
     return _to_wire(math.degrees(angle_rad), ANGLE_LSB_DEG)
 
 
-def wire_to_rad(counts: int) -> float:
+def wire_to_rad(counts: float) -> float:
     """Wire counts of 0.01° → rad."""
     return math.radians(_from_wire(counts, ANGLE_LSB_DEG))
 
@@ -61,7 +61,7 @@ def deg_to_wire(angle_deg: float) -> int:
     return _to_wire(angle_deg, ANGLE_LSB_DEG)
 
 
-def wire_to_deg(counts: int) -> float:
+def wire_to_deg(counts: float) -> float:
     """Wire counts of 0.01° → degrees."""
     return _from_wire(counts, ANGLE_LSB_DEG)
 
@@ -71,7 +71,7 @@ def radps_to_wire(velocity_rad_s: float) -> int:
     return _to_wire(math.degrees(velocity_rad_s), VELOCITY_LSB_DPS)
 
 
-def wire_to_radps(counts: int) -> float:
+def wire_to_radps(counts: float) -> float:
     """Wire counts of 0.1 °/s → rad/s."""
     return math.radians(_from_wire(counts, VELOCITY_LSB_DPS))
 
@@ -81,7 +81,7 @@ def amp_to_wire(current_a: float) -> int:
     return _to_wire(current_a, CURRENT_LSB_A)
 
 
-def wire_to_amp(counts: int) -> float:
+def wire_to_amp(counts: float) -> float:
     """Wire mA → A."""
     return _from_wire(counts, CURRENT_LSB_A)
 
@@ -91,7 +91,7 @@ def newton_to_wire(force_n: float) -> int:
     return _to_wire(force_n, FORCE_LSB_N)
 
 
-def wire_to_newton(counts: int) -> float:
+def wire_to_newton(counts: float) -> float:
     """Wire mN → N."""
     return _from_wire(counts, FORCE_LSB_N)
 
@@ -101,7 +101,7 @@ def metre_to_wire(position_m: float) -> int:
     return _to_wire(position_m, POSITION_LSB_M)
 
 
-def wire_to_metre(counts: int) -> float:
+def wire_to_metre(counts: float) -> float:
     """Wire counts of 0.01 mm → m."""
     return _from_wire(counts, POSITION_LSB_M)
 
@@ -111,7 +111,7 @@ def celsius_to_wire(temperature_c: float) -> int:
     return _to_wire(temperature_c, TEMPERATURE_LSB_C)
 
 
-def wire_to_celsius(counts: int) -> float:
+def wire_to_celsius(counts: float) -> float:
     """Wire counts of 0.1 °C → °C."""
     return _from_wire(counts, TEMPERATURE_LSB_C)
 
@@ -121,7 +121,7 @@ def volt_to_wire(voltage_v: float) -> int:
     return _to_wire(voltage_v, VOLTAGE_LSB_V)
 
 
-def wire_to_volt(counts: int) -> float:
+def wire_to_volt(counts: float) -> float:
     """Wire mV → V."""
     return _from_wire(counts, VOLTAGE_LSB_V)
 

@@ -38,6 +38,7 @@ from firmware_sim.firmware.control import CascadeGains, PidGains
 from firmware_sim.firmware.finger import tuning
 from firmware_sim.peripherals.flash import EmulatedFlash, FlashRecordStore
 from protocol import params as P  # noqa: N812 - the catalogue reads best as P.xxx
+from protocol import units
 from protocol.errors import ProtocolError
 
 DEG = math.pi / 180.0
@@ -202,7 +203,7 @@ class FingerConfig:
             soft_min_rad=min(lo, hi) * DEG,
             soft_max_rad=max(lo, hi) * DEG,
             max_speed_rad_s=v[f"{n}.velocity.max_speed"] * DEG,
-            max_current_a=v[f"{n}.current.max_current"] * 1e-3,
+            max_current_a=units.wire_to_amp(v[f"{n}.current.max_current"]),
             gains=gains,
             pwm_period=period,
             deadband=int(v[f"{n}.motor.deadband"]),

@@ -77,7 +77,7 @@ from firmware_sim.firmware.finger.protection import (
 from firmware_sim.peripherals.flash import FlashError, FlashPowerLoss
 from firmware_sim.peripherals.hbridge import HBridge
 from firmware_sim.runtime import Clock
-from protocol import can
+from protocol import can, units
 from protocol import params as P  # noqa: N812 - the catalogue reads best as P.xxx
 from protocol.can import FaultFlag, JointMode, NodeState, ParamOp, ParamStatus, StopAction
 from protocol.errors import ProtocolError, RangeError, UnknownMessage
@@ -718,7 +718,7 @@ class FingerFirmware:
                 )
             return t
         if mode is JointMode.CURRENT:
-            t = sig[f"target_current_j{j}"] * 1e-3
+            t = units.wire_to_amp(sig[f"target_current_j{j}"])
             if abs(t) > s.max_current_a + 1e-9:
                 raise RangeError(
                     f"joint {j} current {t * 1e3:.0f} mA above {s.max_current_a * 1e3:.0f} mA"
@@ -733,11 +733,11 @@ class FingerFirmware:
                 )
             return t
         if mode is JointMode.FORCE:
-            t = sig[f"target_force_j{j}"] * 1e-3
-            cap = (
+            t = units.wire_to_newton(sig[f"target_force_j{j}"])
+            cap = units.wire_to_newton(
                 self.config[f"force.{2 * j}.max_force"]
                 + self.config[f"force.{2 * j + 1}.max_force"]
-            ) * 1e-3
+            )
             if not 0.0 <= t <= cap:
                 raise RangeError(f"joint {j} force {t:.2f} N outside 0…{cap:.1f} N")
             return t
@@ -759,7 +759,7 @@ class FingerFirmware:
         for jr in self.joints:
             j = jr.index
             s = jr.settings
-            jr.runtime_current_a = min(sig[f"max_current_j{j}"] * 1e-3, s.max_current_a)
+            jr.runtime_current_a = min(units.wire_to_amp(sig[f"max_current_j{j}"]), s.max_current_a)
             jr.runtime_speed_rad_s = min(math.radians(sig[f"max_speed_j{j}"]), s.max_speed_rad_s)
             jr.cascade.limits.speed_limit_rad_s = jr.runtime_speed_rad_s
 

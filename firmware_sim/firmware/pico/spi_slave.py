@@ -33,6 +33,7 @@ from firmware_sim.firmware.pico.firmware import (
     PicoFirmware,
     TargetRefused,
 )
+from protocol import units
 from protocol.errors import FrameError, ProtocolError
 from protocol.host.enums import FaultBits, JointMode
 from protocol.spi import (
@@ -200,7 +201,7 @@ def _request(cmd: PalmJointCommand) -> PalmJointRequest:
         mode,
         math.radians(cmd.target_deg),
         math.radians(cmd.speed_dps) if cmd.speed_dps > 0.0 else None,
-        cmd.current_limit_ma / 1000.0 if cmd.current_limit_ma > 0.0 else None,
+        units.wire_to_amp(cmd.current_limit_ma) if cmd.current_limit_ma > 0.0 else None,
     )
 
 
