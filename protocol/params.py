@@ -96,9 +96,9 @@ class Param:
     name: str
     type: ParamType
     unit: str
-    minimum: float
-    maximum: float
-    default: float
+    minimum: int | float  # an int for integer types, also compiled (dorahand_native)
+    maximum: int | float
+    default: int | float
     access: Access
     description: str
     assumption: bool = False
@@ -118,9 +118,9 @@ def _p(  # noqa: PLR0917 - the catalogue rows read best as positional tuples
     name: str,
     ptype: ParamType,
     unit: str,
-    minimum: float,
-    maximum: float,
-    default: float,
+    minimum: int | float,  # ints stay ints for integer parameters (compiled or not)
+    maximum: int | float,
+    default: int | float,
     description: str,
     *,
     access: Access = Access.RW,
@@ -701,7 +701,7 @@ def factory_defaults(params: Iterable[Param] = PARAMETERS) -> dict[str, float]:
     return {p.name: p.default for p in params}
 
 
-def check_value(param: Param, value: float) -> float:
+def check_value(param: Param, value: int | float) -> int | float:
     """``value`` checked against ``param``'s type and range, returned as stored.
 
     Integer types need a whole number (``3.0`` is taken as ``3``); float32 values come back
@@ -710,6 +710,7 @@ def check_value(param: Param, value: float) -> float:
     """
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise RangeError(f"{param.name}: expected a number, got {value!r}")
+    stored: int | float
     if param.type is ParamType.FLOAT32:
         stored = _f32(float(value)) if math.isfinite(value) else math.nan
     else:

@@ -40,7 +40,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from firmware_sim.assembly import slots
-from firmware_sim.bus.medium import CanMedium
+from firmware_sim.bus.port import CanWire
 from firmware_sim.firmware.finger.config import FLASH_SECTOR_SIZE, FLASH_SECTORS
 from firmware_sim.firmware.finger.firmware import FingerFirmware
 from firmware_sim.firmware.finger.hal import (
@@ -113,7 +113,7 @@ class FingerBoard:
     def __init__(
         self,
         clock: Clock,
-        medium: CanMedium | None = None,
+        medium: CanWire | None = None,
         *,
         slot: int | None = None,
         slot_voltage: Callable[[], float] | None = None,

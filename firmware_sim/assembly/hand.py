@@ -37,10 +37,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from mypy_extensions import mypyc_attr
+
 from firmware_sim.assembly.finger_board import FingerBoard
 from firmware_sim.assembly.pico_board import PicoBoard
 from firmware_sim.assembly.variants import HandConfig, as_config
 from firmware_sim.bus.medium import CanMedium
+from firmware_sim.bus.port import CanController, CanWire
 from firmware_sim.firmware.drivers.mcp2515 import Mcp2515Driver
 from firmware_sim.firmware.main.can_master import CanMaster
 from firmware_sim.firmware.main.firmware import MainBoardConfig, MainBoardFirmware
@@ -68,6 +71,7 @@ CALL_TIMEOUT_S = 5.0
 """How long a call from another thread waits for the real-time clock's thread to run it."""
 
 
+@mypyc_attr(native_class=False)
 class HandStateError(RuntimeError):
     """A hand method called in the wrong state (e.g. ``advance`` on a real-time hand)."""
 
@@ -121,7 +125,7 @@ class SlotWiring:
     PERIOD_S = 0.001
     PRIORITY = -20
 
-    def __init__(self, clock: Clock, connector: SlotConnector, medium: CanMedium) -> None:
+    def __init__(self, clock: Clock, connector: SlotConnector, medium: CanWire) -> None:
         self.clock = clock
         self.connector = connector
         self.medium = medium
@@ -221,7 +225,7 @@ class PythonCanWire:
         probe = open_bus(interface, channel)  # fail here, with a clear error, not later
         probe.shutdown()
 
-    def attach(self, controller: Any, *, name: str) -> None:
+    def attach(self, controller: CanController, *, name: str) -> None:
         """Put ``controller`` on the python-can channel."""
         from firmware_sim.bus.pycan import PythonCanLink
 
@@ -271,7 +275,7 @@ class MainBoard:
     :param medium: the CAN bus the main board's MCP2515 is attached to.
     """
 
-    def __init__(self, clock: Clock, config: HandConfig, medium: CanMedium) -> None:
+    def __init__(self, clock: Clock, config: HandConfig, medium: CanWire) -> None:
         self.clock = clock
         self.config = config
         self.medium = medium
@@ -397,7 +401,7 @@ class VirtualHand:
         self._pty_link = pty_link
         self.tcp_server: TcpServer | None = None
         self.pty_server: PtyServer | None = None
-        self._thread: threading.Thread | None = None
+        self._clock_thread: threading.Thread | None = None
         self._clock_thread_id: int | None = None
         self._thread_error: BaseException | None = None
         self._started = False
@@ -438,10 +442,10 @@ class VirtualHand:
             self.pty_server = PtyServer(firmware.new_session, self.clock, link=self._pty_link)
             self.pty_server.start()
         if self.realtime:
-            self._thread = threading.Thread(
+            self._clock_thread = threading.Thread(
                 target=self._run_clock, name="dorahand-clock", daemon=True
             )
-            self._thread.start()
+            self._clock_thread.start()
 
     def _run_clock(self) -> None:
         clock = self.clock
@@ -458,9 +462,9 @@ class VirtualHand:
         if self._stopped:
             return
         self._stopped = True
-        if isinstance(self.clock, RealTimeClock) and self._thread is not None:
+        if isinstance(self.clock, RealTimeClock) and self._clock_thread is not None:
             self.clock.stop()
-            self._thread.join(timeout=5.0)
+            self._clock_thread.join(timeout=5.0)
         for server in (self.tcp_server, self.pty_server):
             if server is not None:
                 server.close()

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, NamedTuple
 
+from mypy_extensions import mypyc_attr
+
 if TYPE_CHECKING:
     import can
 
@@ -32,6 +34,7 @@ class _CanFrameFields(NamedTuple):
     dlc: int | None
 
 
+@mypyc_attr(native_class=False)
 class CanFrame(_CanFrameFields):
     """One classical CAN 2.0 frame (data or remote); immutable and hashable.
 

@@ -104,3 +104,22 @@ class CanController(Protocol):
     def can_link(self, link: CanLink | None) -> None:
         """Attached to ``link`` (None: detached)."""
         ...
+
+
+class CanWire(Protocol):
+    """What a board needs of the bus it plugs into: the modelled
+    :class:`~firmware_sim.bus.medium.CanMedium` or a python-can channel
+    (:class:`~firmware_sim.assembly.hand.PythonCanWire`)."""
+
+    @property
+    def bitrate(self) -> int:
+        """The bus's nominal bit rate in bit/s."""
+        ...
+
+    def attach(self, controller: CanController, *, name: str) -> object:
+        """Connect ``controller`` to the bus as node ``name`` (what it returns is the bus's own)."""
+        ...
+
+    def detach(self, name: str) -> None:
+        """Disconnect node ``name``."""
+        ...

@@ -30,6 +30,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Self
 
+from mypy_extensions import mypyc_attr
+
 from firmware_sim.hostlink.connection import Connection, Session
 from firmware_sim.runtime import Clock, RealTimeClock, Task
 
@@ -44,6 +46,7 @@ SessionFactory = Callable[[Connection], Session]
 _Handler = Callable[[int], None]
 
 
+@mypyc_attr(native_class=False)
 class ServerClosed(RuntimeError):
     """An operation on a server that was closed."""
 
@@ -74,7 +77,7 @@ class ByteStreamServer(ABC):
         os.set_blocking(self._wake_w, False)
         self._wake_open = True
         self._sel.register(self._wake_r, selectors.EVENT_READ, self._drain_wake)
-        self._thread: threading.Thread | None = None
+        self._serve_thread: threading.Thread | None = None
         self._poll_task: Task | None = None
         self._stop = threading.Event()
         self._started = False
@@ -112,10 +115,10 @@ class ByteStreamServer(ABC):
         self._open()
         self._started = True
         if self.threaded:
-            self._thread = threading.Thread(
+            self._serve_thread = threading.Thread(
                 target=self._run_thread, name=f"hostlink-{self.transport}", daemon=True
             )
-            self._thread.start()
+            self._serve_thread.start()
         else:
             self._poll_task = self._clock.call_every(
                 POLL_PERIOD_S, self.poll, name=f"hostlink-{self.transport}-poll", priority=-10
@@ -131,10 +134,10 @@ class ByteStreamServer(ABC):
         self._closed = True
         if self._poll_task is not None:
             self._poll_task.cancel()
-        if self._thread is not None:
+        if self._serve_thread is not None:
             self._stop.set()
             self._wake()
-            self._thread.join(timeout=2.0)
+            self._serve_thread.join(timeout=2.0)
         for fd in list(self._conns):
             self._close_conn(fd, "server closing")
         if self._started:

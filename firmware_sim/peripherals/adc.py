@@ -17,11 +17,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable, Sequence
 
+from mypy_extensions import mypyc_attr
+
 log = logging.getLogger(__name__)
 
 AnalogSource = Callable[[], float]
 
 
+@mypyc_attr(native_class=False)
 class PeripheralUnpowered(RuntimeError):
     """A peripheral was used while its board has no supply."""
 

@@ -27,15 +27,19 @@ import struct
 import zlib
 from pathlib import Path
 
+from mypy_extensions import mypyc_attr
+
 log = logging.getLogger(__name__)
 
 ERASED = 0xFF
 
 
+@mypyc_attr(native_class=False)
 class FlashError(RuntimeError):
     """Bad use of the flash (address out of range, unaligned erase)."""
 
 
+@mypyc_attr(native_class=False)
 class FlashPowerLoss(RuntimeError):
     """The supply was cut while a flash operation was in progress (fault injection)."""
 

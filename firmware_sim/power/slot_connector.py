@@ -27,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from mypy_extensions import mypyc_attr
 
 from firmware_sim.power.soft_start import SlotPowerSwitch
 from firmware_sim.runtime.clock import Clock
@@ -167,5 +168,6 @@ class SlotConnector:
         return f"<SlotConnector {self.slot} {what}, {self.detection_voltage:.3f} V>"
 
 
+@mypyc_attr(native_class=False)
 class SlotOccupied(RuntimeError):
     """A module was plugged into a slot that already holds one."""

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import heapq
 
+from mypy_extensions import mypyc_attr
+
 from firmware_sim.runtime.clock import NS_PER_S, Clock, seconds_to_ns
 
 
+@mypyc_attr(native_class=False)
 class ClockReentryError(RuntimeError):
     """``advance``/``run_until`` was called from inside a callback the clock is running."""
 

@@ -288,6 +288,8 @@ def _sig(
     scale = q.get("scale", 1)
     assert isinstance(scale, int | float)
     unit = str(q.get("unit", unit))
+    lo: int | float  # int for integer signals (exact bounds), float for scaled ones
+    hi: int | float
     if is_float:
         lo, hi = -_F32_MAX, _F32_MAX
     elif signed:

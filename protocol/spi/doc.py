@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-import importlib
+import ast
 import inspect
+from pathlib import Path
 
 from protocol.host.doc import _enum_rows, _field_rows, _first_paragraph, _table
 from protocol.spi import frames as f
 
 __all__ = ["markdown_section"]
 
-crc_module = importlib.import_module("protocol.spi.crc8")  # the package re-exports crc8()
+# Read from the source: a module compiled by mypyc keeps no docstring (dorahand_native).
+_CRC_DOC = ast.get_docstring(ast.parse((Path(__file__).parent / "crc8.py").read_text())) or ""
 
 _HEADER = ("field", "wire type", "bytes", "unit", "range", "meaning")
 
@@ -44,7 +46,7 @@ def markdown_section() -> str:
         intro,
         "",
         f"Every transfer is {f.TRANSFER_SIZE} bytes in both directions. "
-        + " ".join((inspect.getdoc(crc_module) or "").split("\n\n")[0].split()),
+        + " ".join(_CRC_DOC.split("\n\n")[0].split()),
         "",
         "The status of transfer k describes the pico after command k−1 (full duplex: the pico "
         "shifts out what it prepared before the transfer). A transfer of the wrong length is a "

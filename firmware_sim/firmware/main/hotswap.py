@@ -38,6 +38,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Protocol
 
+from mypy_extensions import mypyc_attr
+
 from firmware_sim.assembly.slots import OPEN_BELOW_V
 
 log = logging.getLogger(__name__)
@@ -100,6 +102,7 @@ PRESENT_STATES = frozenset({S.BOOTING, S.OPERATIONAL, S.SILENT})
 """States in which the slot's CAN switch is closed and the finger counts as present."""
 
 
+@mypyc_attr(native_class=False)
 class IllegalTransition(RuntimeError):
     """A slot was asked to move between states that :data:`ALLOWED` does not connect (a bug)."""
 
