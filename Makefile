@@ -9,7 +9,9 @@ STAMP  := $(VENV)/.installed-stamp
 PYTEST_ARGS ?=
 VCAN_RUN ?= ../shared/tools/vcan-run
 
-.PHONY: setup test lint typecheck unit hil demo bench vcan-test clean
+NATIVE_FLAGS ?=
+
+.PHONY: setup native test lint typecheck unit unit-pure hil demo bench vcan-test clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,7 +20,12 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[ml,dev]'
 	touch $(STAMP)
 
-setup: $(STAMP)
+# The simulator compiled by mypyc (firmware_sim/native.py): a no-op while current; a failed build
+# leaves the pure-Python simulator (NATIVE_FLAGS=--strict, as CI sets, makes it an error).
+native: $(STAMP)
+	$(PY) -m tools.build_native $(NATIVE_FLAGS)
+
+setup: $(STAMP) native
 
 lint: setup
 	$(PY) -m ruff check .
@@ -30,6 +37,10 @@ typecheck: setup
 unit: setup
 	$(PY) -m pytest -n 2 $(PYTEST_ARGS) tests
 
+# The same unit tests on the pure-Python simulator (what runs where no C compiler is).
+unit-pure: setup
+	DORAHAND_PURE_PYTHON=1 $(PY) -m pytest -n 2 $(PYTEST_ARGS) tests
+
 # The HIL suite runs on its own, serially: its emulator runs in real time and its timing checks
 # (report rate, trigger skew, speed) need the CPU that a parallel unit run would take.
 hil: setup
@@ -37,7 +48,7 @@ hil: setup
 
 # The whole suite: lint and type checks fail it, then every test (vcan tests skip, visibly, where the
 # kernel has no SocketCAN; `make vcan-test` runs them inside a VM that has it).
-test: lint typecheck unit hil
+test: lint typecheck unit unit-pure hil
 
 # candump (Debian's can-utils) records the bus in the two-process test; vcan-run --setup installs
 # qemu and fetches Debian's kernel once per machine.
@@ -56,4 +67,5 @@ bench: setup
 	$(PY) -m tools.bench
 
 clean:
+	-$(PY) -m tools.build_native --clean
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache .hypothesis

@@ -11,12 +11,18 @@ The names most scripts need are importable from here (lazily, so importing a sub
 | ``HandConfig`` | :mod:`firmware_sim.assembly.variants` — 3F / 2F variants as plain config |
 | ``FaultInjector`` | :mod:`firmware_sim.faults` — ``VirtualHand.faults`` |
 | ``PtyServer``, ``TcpServer`` | :mod:`firmware_sim.hostlink` — the host-link servers |
+
+The modules also run compiled by mypyc where ``make setup`` built them (:mod:`dorahand_native`).
 """
 
 from __future__ import annotations
 
 import importlib
 from typing import TYPE_CHECKING
+
+from dorahand_native import install_guard
+
+install_guard()  # before any submodule: a stale compiled build must not load (dorahand_native)
 
 if TYPE_CHECKING:
     from firmware_sim.assembly.hand import VirtualHand

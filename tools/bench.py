@@ -1,7 +1,10 @@
 """``python -m tools.bench``: run every registered benchmark figure and print a table.
 
+The first line (the ``simulator_build`` key in JSON) says which build of the simulator ran: the
+mypyc-compiled one or pure Python (:mod:`dorahand_native`).
+
 Options: ``--json`` prints one object
-``{"figures": {name: {"value", "unit", "baseline", "ratio"}}}``;
+``{"simulator_build": ..., "figures": {name: {"value", "unit", "baseline", "ratio"}}}``;
 ``--only NAME`` (repeatable) runs just those figures; ``--list`` names them.
 """
 
@@ -63,14 +66,19 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in registry]
     if unknown:
         parser.error(f"unknown figure(s) {', '.join(unknown)}; known: {', '.join(registry)}")
+    from dorahand_native import native_status
+
+    build = native_status().describe()
     results = []
     for name in names:
         if not args.json:
             print(f"running {name} ...", file=sys.stderr, flush=True)
         results.append(run_figure(registry[name]))
     if args.json:
-        print(json.dumps({"figures": {r.figure.name: r.as_json() for r in results}}, indent=2))
+        figures = {r.figure.name: r.as_json() for r in results}
+        print(json.dumps({"simulator_build": build, "figures": figures}, indent=2))
     else:
+        print(f"simulator build: {build}")
         print(format_table(results))
     return 0
 

@@ -18,7 +18,10 @@ value/baseline for figures where higher is better, baseline/value where lower is
 from __future__ import annotations
 
 import importlib
+import os
 import pkgutil
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -117,3 +120,26 @@ def run_figure(fig: Figure) -> Result:
     t0 = time.perf_counter()
     m = fig.run()
     return Result(fig, m, time.perf_counter() - t0)
+
+
+def pure_python_value(module: str, expression: str, timeout_s: float = 300.0) -> float:
+    """Evaluate ``expression`` (a number) among ``module``'s names, in a new process on the
+    pure-Python simulator, e.g. ``pure_python_value("tools.figures.finger", "_board_rtf(3.0)")``.
+
+    The simulator's figures give this beside the compiled build's value, measured in the same
+    run, so the gain of compiling is a ratio too (:mod:`dorahand_native`).
+    """
+    script = (
+        "import importlib, sys\n"
+        f"names = vars(importlib.import_module({module!r}))\n"
+        f"print(float(eval({expression!r}, names)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        env=dict(os.environ, DORAHAND_PURE_PYTHON="1"),
+        capture_output=True,
+        text=True,
+        timeout=timeout_s,
+        check=True,
+    )
+    return float(out.stdout.split()[-1])

@@ -9,7 +9,9 @@ commands, so the figure counts the finger's cost, not a bus master's.
 
 Baseline, measured in the same run, interleaved: the plant alone stepping at 1 kHz (the physics
 without firmware, peripherals or bus) — the ratio says what the board costs on top of its physics;
-``extra`` gives the real-time ratio (value / 1.0).
+``extra`` gives the real-time ratio (value / 1.0) and ``pure_python_rtf``, the same board on the
+pure-Python simulator in a process of its own (the value is the build that runs: compiled by mypyc
+where ``make setup`` built it, see :mod:`dorahand_native`).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from tools.benchkit import Measurement, figure
+from tools.benchkit import Measurement, figure, pure_python_value
 
 SIM_SECONDS = 3.0
 ROUNDS = 3
@@ -78,9 +80,10 @@ def finger_board_rtf() -> Measurement:
         boards.append(_board_rtf(SIM_SECONDS))
         plants.append(_plant_rtf(SIM_SECONDS))
     value = statistics.median(boards)
+    pure = pure_python_value(__name__, f"_board_rtf({SIM_SECONDS})")
     return Measurement(
         value=value,
         baseline=statistics.median(plants),
         baseline_label="plant alone at 1 kHz",
-        extra={"x_real_time": value / 1.0},
+        extra={"x_real_time": value / 1.0, "pure_python_rtf": pure},
     )

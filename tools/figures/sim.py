@@ -4,7 +4,9 @@
 (main board, pico, three finger boards with their plants, the CAN medium, the SPI link), with a
 host connected over TCP so that the 60 Hz state stream is built, encoded and sent. Baseline: the
 aim of 10 (issue 5). Extras: the same hand with no host (no stream) and the hand with its fingers
-unplugged (main board + pico only), to show where the time goes.
+unplugged (main board + pico only), to show where the time goes, and ``pure_python_rtf``: the
+whole hand with its stream on the pure-Python simulator, in a process of its own (the value is the
+build that runs: compiled by mypyc where ``make setup`` built it; :mod:`dorahand_native`).
 
 ``host_rtt_ms`` — latency of command → first state that reflects it, on a real-time hand, over
 TCP and over the pty, with the emulator in its own process (``dorahand-sim``, as a user runs it)
@@ -33,10 +35,11 @@ import tty
 
 import numpy as np
 
-from tools.benchkit import Measurement, figure
+from tools.benchkit import Measurement, figure, pure_python_value
 
 RTF_SIM_S = 3.0
-RTT_SAMPLES = 80
+RTT_SAMPLES = 300
+"""Round trips per transport: enough that the p99 is not simply the single worst sample."""
 
 
 def _rtf(config: dict[str, object], *, with_host: bool, sim_s: float) -> float:
@@ -82,7 +85,13 @@ def sim_rtf_3f() -> Measurement:
         value=ours,
         baseline=10.0,
         baseline_label="aim (issue 5)",
-        extra={"rtf_no_host": no_host, "rtf_no_fingers": empty},
+        extra={
+            "rtf_no_host": no_host,
+            "rtf_no_fingers": empty,
+            "pure_python_rtf": pure_python_value(
+                __name__, f'_rtf({{"variant": "3f"}}, with_host=True, sim_s={RTF_SIM_S / 2})'
+            ),
+        },
     )
 
 
