@@ -208,6 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    from dorahand_native import native_status
+
+    log.info("simulator build: %s", native_status().describe())
     try:
         config = config_from_args(args)
     except (ConfigError, OSError, json.JSONDecodeError) as exc:

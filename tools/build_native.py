@@ -17,13 +17,17 @@ says why; ``--strict`` (what CI uses) makes that an error instead.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import os
 import shutil
 import sys
 import time
+import warnings
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import Any
 
 import dorahand_native as native
@@ -31,6 +35,7 @@ import dorahand_native as native
 log = logging.getLogger("tools.build_native")
 
 BUILD_DIR = native.ROOT_DIR / "build" / "mypyc"
+LOG_PATH = BUILD_DIR / "build.log"
 OPT_LEVEL = "3"
 JOBS = max(1, os.cpu_count() or 1)
 """C files compiled at once (mypyc writes one per module: ``multi_file``)."""
@@ -156,7 +161,12 @@ def main(argv: list[str] | None = None) -> int:
         "--strict", action="store_true", help="a failed build is an error (default: a warning)"
     )
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    # A handler of its own: setuptools reconfigures the root logger while it builds.
+    handler = logging.StreamHandler()
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
     if args.clean:
         log.info("removed %d files of the compiled build", clean())
         return 0
@@ -168,22 +178,49 @@ def main(argv: list[str] | None = None) -> int:
         log.info("compiled build is current (%d modules)", len(native.compiled_module_names()))
         return 0
     log.info(
-        "compiling %d simulator modules with mypyc (%s); about two minutes ...",
+        "compiling %d simulator modules with mypyc (%s); about a minute ...",
         len(native.compiled_module_names()),
         reason or "forced",
     )
     t0 = time.monotonic()
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
     try:
-        build()
+        with _output_to(LOG_PATH):
+            build()
     except (Exception, SystemExit) as exc:  # noqa: BLE001 - mypyc and distutils raise anything
-        clean()
+        remove_extensions()
+        tail = "".join(LOG_PATH.read_text(errors="replace").splitlines(keepends=True)[-25:])
+        sys.stderr.write(tail)
+        what = f"the mypyc build failed ({exc}; the whole log: {LOG_PATH})"
         if args.strict:
-            log.error("the mypyc build failed: %s", exc)
+            log.error("%s", what)
             return 1
-        log.warning("the mypyc build failed (%s): the simulator runs as pure Python", exc)
+        log.warning("%s: the simulator runs as pure Python", what)
         return 0
-    log.info("compiled build ready in %.0f s", time.monotonic() - t0)
+    log.info("compiled build ready in %.0f s (log: %s)", time.monotonic() - t0, LOG_PATH)
     return 0
+
+
+@contextlib.contextmanager
+def _output_to(path: Path) -> Iterator[None]:
+    """Send this process's stdout and stderr — the C compiler's too — to ``path``."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with path.open("w") as out, warnings.catch_warnings():
+        # setuptools reads pyproject.toml again and repeats its deprecation notices
+        warnings.simplefilter("ignore")
+        os.dup2(out.fileno(), 1)
+        os.dup2(out.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
 
 
 if __name__ == "__main__":

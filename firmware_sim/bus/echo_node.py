@@ -6,8 +6,9 @@ firmwares:
 
 * ``--role echo`` answers every request frame (``--request-id``) with a reply frame
   (``--reply-id``) carrying the same data, until it has answered ``--count`` requests;
-* ``--role ping`` sends ``--count`` requests, one every ``--period`` seconds, and waits for every
-  reply.
+* ``--role ping`` sends ``--count`` requests, the first ``--period`` seconds after start and each
+  next one ``--period`` seconds after the reply to the previous (request/response: the order on
+  the bus does not depend on how fast either process is), and waits for every reply.
 
 The bus is chosen with python-can's standard options (``-i/--interface``, ``-c/--channel``, …), so
 ``-i socketcan -c vcan0`` puts two such processes on a Linux vcan interface where ``candump vcan0``
@@ -18,7 +19,6 @@ Exit status 0 when the exchange completed, 1 on timeout, 2 when the bus could no
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import sys
 
@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--count", type=int, default=5, help="requests to exchange")
     parser.add_argument("--request-id", type=_int, default=0x100)
     parser.add_argument("--reply-id", type=_int, default=0x180)
-    parser.add_argument("--period", type=float, default=0.02, help="seconds between requests")
+    parser.add_argument(
+        "--period", type=float, default=0.02, help="seconds from a reply to the next request"
+    )
     parser.add_argument("--timeout", type=float, default=20.0, help="give up after (s)")
     args = parser.parse_args(argv)
 
@@ -83,16 +85,19 @@ def main(argv: list[str] | None = None) -> int:
             received.append(str(frame))
             if len(received) >= args.count:
                 clock.stop()
+            else:
+                clock.call_later(args.period, request_next, name="next request")
 
     driver.on_frame(on_frame)
     chip.on_int(lambda asserted: driver.service() if asserted else None)
     clock.call_every(0.001, flush, name="flush")
+    requests = [CanFrame(args.request_id, bytes([k, 0xA5, k ^ 0xFF])) for k in range(args.count)]
+
+    def request_next() -> None:
+        outbox.append(requests[len(received)])
+
     if args.role == "ping":
-        for k in range(args.count):
-            request = CanFrame(args.request_id, bytes([k, 0xA5, k ^ 0xFF]))
-            clock.call_later(
-                args.period * (k + 1), functools.partial(outbox.append, request), name=f"req{k}"
-            )
+        clock.call_later(args.period, request_next, name="first request")
     timed_out: list[bool] = []
 
     def give_up() -> None:
