@@ -1,8 +1,9 @@
 """Figures of the whole virtual hand: ``sim_rtf_3f`` and ``host_rtt_ms``.
 
-``sim_rtf_3f`` — simulated seconds per wall second of the complete 3-finger hand in virtual time
-(main board, pico, three finger boards with their plants, the CAN medium, the SPI link), with a
-host connected over TCP so that the 60 Hz state stream is built, encoded and sent. Baseline: the
+``sim_rtf_3f`` — simulated seconds per wall second (median of three runs) of the complete
+3-finger hand in virtual time (main board, pico, three finger boards with their plants, the CAN
+medium, the SPI link), with a host connected over TCP so that the 60 Hz state stream is built,
+encoded and sent. Baseline: the
 aim of 10 (issue 5). Extras: the same hand with no host (no stream) and the hand with its fingers
 unplugged (main board + pico only), to show where the time goes, and ``pure_python_rtf``: the
 whole hand with its stream on the pure-Python simulator, in a process of its own (the value is the
@@ -26,6 +27,7 @@ import os
 import select
 import signal
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -38,6 +40,8 @@ import numpy as np
 from tools.benchkit import Measurement, figure, pure_python_value
 
 RTF_SIM_S = 3.0
+RTF_ROUNDS = 3
+"""The figure is the median of this many runs (a run on this shared machine can lose a third)."""
 RTT_SAMPLES = 300
 """Round trips per transport: enough that the p99 is not simply the single worst sample."""
 
@@ -78,7 +82,9 @@ def _rtf(config: dict[str, object], *, with_host: bool, sim_s: float) -> float:
 @figure("sim_rtf_3f", unit="sim s / wall s", higher_is_better=True, aim=">= 10")
 def sim_rtf_3f() -> Measurement:
     """The 3F hand in virtual time with the state stream running."""
-    ours = _rtf({"variant": "3f"}, with_host=True, sim_s=RTF_SIM_S)
+    ours = statistics.median(
+        _rtf({"variant": "3f"}, with_host=True, sim_s=RTF_SIM_S) for _ in range(RTF_ROUNDS)
+    )
     no_host = _rtf({"variant": "3f"}, with_host=False, sim_s=RTF_SIM_S / 2)
     empty = _rtf({"variant": "3f", "plugged": []}, with_host=True, sim_s=RTF_SIM_S / 2)
     return Measurement(
