@@ -478,6 +478,9 @@ class Hand:
         self._lost_error: ConnectionLost | None = None
         self._peer_version: int | None = None
         self._present_mask = 0
+        self._composition_changed_s = 0.0
+        """Device time of the last FingerJoined/FingerLeft event (a state older than it is stale
+        about which boards are present)."""
         self._last_state: HandState | None = None
         self._history: collections.deque[HandState] = collections.deque(maxlen=STATE_HISTORY)
         self._state_cond = threading.Condition()
@@ -617,6 +620,7 @@ class Hand:
         self.main_version = reply.main_version
         self.report_rate_hz = reply.report_rate_hz
         self._present_mask = reply.present_mask
+        self._composition_changed_s = 0.0  # a new session: the device's clock may have restarted
         self.lease.role = reply.lease
         self._connected.set()
         log.info("connected to %s: %s hand, main %s", self.url, product, reply.main_version)
@@ -718,13 +722,18 @@ class Hand:
         A finger just plugged in is *present* (detected, being powered, booting) for about
         0.1 s before it is operational (docs/emulator.md, hot swap); meanwhile the hand refuses
         commands to it (``FINGER_ABSENT``, "is booting"). :meth:`connect` calls this, so a
-        script that connects right after a finger was plugged in finds it working.
+        script that connects right after a finger was plugged in finds it working. Only a state
+        sent after the latest ``FINGER_JOINED``/``FINGER_LEFT`` event counts (the event arrives
+        before the next state does).
 
         :raises WaitTimeout: a present board did not report within ``timeout`` s (or no state
             came at all).
         """
+        # A finger's FingerJoined event comes at once, the next state up to a report period
+        # later: a state from before the latest join or leave cannot say who is present.
+        since = self._composition_changed_s
         return self.wait_for(
-            lambda s: set(s.fingers_present) <= set(s.fingers_reporting),
+            lambda s: s.timestamp_s > since and set(s.fingers_present) <= set(s.fingers_reporting),
             timeout,
             "every present board to report",
         )
@@ -1459,6 +1468,8 @@ class Hand:
             self._present_mask |= 1 << msg.slot
         elif isinstance(msg, m.FingerLeft):
             self._present_mask &= ~(1 << msg.slot)
+        if isinstance(msg, m.FingerJoined | m.FingerLeft) and event.timestamp_s is not None:
+            self._composition_changed_s = max(self._composition_changed_s, event.timestamp_s)
         self.stats[f"event_{event.kind.value}"] += 1
         with self._subs_lock:
             subs = list(self._event_subs)

@@ -187,8 +187,12 @@ def test_pty_is_raw_from_the_start_and_carries_every_byte(tmp_path: Path) -> Non
         sessions[0].conn.send(b"stale")
         port = serial.Serial(str(link), baudrate=2_000_000, timeout=1.0)
         port.write(ALL_BYTES)
-        for _ in range(10):
+        # The kernel hands the bytes to the master side asynchronously: poll (virtual 2 ms
+        # steps) until they are there, for at most 2 s of wall time.
+        deadline = time.monotonic() + 2.0
+        while len(sessions[0].data) < len(ALL_BYTES) and time.monotonic() < deadline:
             clock.advance(0.002)
+            time.sleep(0.001)
         assert bytes(sessions[0].data) == ALL_BYTES
         assert port.read(256) == ALL_BYTES
         port.close()

@@ -39,7 +39,14 @@ CALL_TIMEOUT_S = 10.0
 """Longest wait for the clock thread to run a :meth:`PacedHand.call`, s."""
 
 IDLE_SLEEP_S = 0.0005
-"""Sleep while the hand is ahead of the wall clock, s."""
+"""Shortest sleep while the hand is ahead of the wall clock, s."""
+
+MIN_STEP_S = 0.001
+"""Smallest piece of hand time advanced, s (the boards' 1 kHz tick). Below it the clock thread
+sleeps: advancing the hand by the few microseconds of wall time since its last step kept the thread
+busy and holding the GIL, so every other thread (the SDK's reader and heartbeat, the test) got it
+back only at Python's 5 ms forced switches and the serial link's I/O crawled (the host watchdog
+fired, writes timed out)."""
 
 
 class PacedHand:
@@ -115,10 +122,10 @@ class PacedHand:
                     self.slipped_s += lag - MAX_LAG_S
                     hand0 -= lag - MAX_LAG_S
                     lag = MAX_LAG_S
-                if lag > 0:
+                if lag >= MIN_STEP_S:
                     self.hand.advance(min(lag, STEP_S))
-                if lag <= 0:
-                    time.sleep(IDLE_SLEEP_S)
+                else:
+                    time.sleep(max(IDLE_SLEEP_S, MIN_STEP_S - lag))
         except Exception as exc:  # noqa: BLE001 - reported by close(); the tests must see it
             self.error = exc
 

@@ -185,6 +185,26 @@ def test_heartbeats_flow_while_holding_the_lease(peer: FakeHandPeer, hand: Hand)
     assert len(peer.received_of(m.Heartbeat)) >= 2
 
 
+def test_wait_until_ready_takes_no_state_from_before_a_finger_joined(
+    peer: FakeHandPeer, hand: Hand
+) -> None:
+    peer.unplug(2)
+    hand.expect_event(EventKind.FINGER_LEFT, timeout=2.0)
+    hand.wait_for(lambda s: "right" not in s.fingers_present, timeout=2.0)
+    peer.streaming = False  # the FingerJoined event comes before the next state does
+    time.sleep(0.05)
+    peer.plug(2)
+    joined = hand.expect_event(EventKind.FINGER_JOINED, timeout=2.0)
+    # the newest state still predates the join: it cannot vouch that the right finger is up
+    assert "right" not in hand.state().fingers_present
+    with pytest.raises(WaitTimeout):
+        hand.wait_until_ready(timeout=0.2)
+    peer.streaming = True
+    ready = hand.wait_until_ready(timeout=2.0)
+    assert joined.timestamp_s is not None and ready.timestamp_s > joined.timestamp_s
+    assert "right" in ready.fingers_present and "right" in ready.fingers_reporting
+
+
 def test_finger_events_and_absent_fingers(peer: FakeHandPeer, hand: Hand) -> None:
     seen: list[Event] = []
     hand.on_event(seen.append)
