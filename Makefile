@@ -1,6 +1,6 @@
 # Every target sets itself up on a fresh machine (only Python 3.11 needed).
 # torch is installed as torch==2.13.0 *before* the [ml] extra: that takes the CPU build on disk
-# rather than pulling a multi-GB CUDA build (see DEVELOPERS.md).
+# rather than pulling a multi-GB CUDA build.
 
 PYTHON ?= python3
 VENV   := .venv
@@ -20,7 +20,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[ml,dev]'
 	touch $(STAMP)
 
-# The simulator compiled by mypyc (firmware_sim/native.py): a no-op while current; a failed build
+# The simulator compiled by mypyc (dorahand_native, tools/build_native.py): a no-op while current,
+# seconds after a small change; a failed build
 # leaves the pure-Python simulator (NATIVE_FLAGS=--strict, as CI sets, makes it an error).
 native: $(STAMP)
 	$(PY) -m tools.build_native $(NATIVE_FLAGS)

@@ -152,7 +152,11 @@ def build() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.build_native", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="python -m tools.build_native",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--force", action="store_true", help="rebuild even if current")
     group.add_argument("--check", action="store_true", help="exit 1 unless the build is current")
@@ -178,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         log.info("compiled build is current (%d modules)", len(native.compiled_module_names()))
         return 0
     log.info(
-        "compiling %d simulator modules with mypyc (%s); about a minute ...",
+        "compiling %d simulator modules with mypyc (%s): up to a minute, seconds if little changed",
         len(native.compiled_module_names()),
         reason or "forced",
     )
