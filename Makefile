@@ -21,8 +21,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The simulator compiled by mypyc (dorahand_native, tools/build_native.py): a no-op while current,
-# seconds after a small change; a failed build
-# leaves the pure-Python simulator (NATIVE_FLAGS=--strict, as CI sets, makes it an error).
+# seconds after a small change; a failed build leaves the pure-Python simulator
+# (NATIVE_FLAGS=--strict, as CI sets, makes it an error).
 native: $(STAMP)
 	$(PY) -m tools.build_native $(NATIVE_FLAGS)
 

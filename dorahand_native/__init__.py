@@ -50,6 +50,7 @@ MANIFEST_PATH = PACKAGE_DIR / "manifest.json"
 GROUP_NAME = "dorahand_native.group"
 """mypyc's shared library for the whole group: ``dorahand_native/group__mypyc.*.so``."""
 SHARED_LIBRARY = GROUP_NAME + "__mypyc"
+NO_BUILD = "no compiled build (make setup builds one)"
 PURE_PYTHON_ENV = "DORAHAND_PURE_PYTHON"
 """Set to 1 to run every module from its source even where a fresh compiled build exists."""
 
@@ -112,7 +113,7 @@ def compiled_artifacts() -> list[Path]:
     """The extension files of a compiled build now on disk (empty: none), stray ones included."""
     suffix = interpreter_tag()
     found = [source_path(m).with_suffix(suffix) for m in extension_modules()]
-    shared = PACKAGE_DIR / ("group__mypyc" + suffix)
+    shared = PACKAGE_DIR / (SHARED_LIBRARY.rsplit(".", 1)[1] + suffix)
     if shared.exists():
         found.append(shared)
     return found
@@ -141,7 +142,7 @@ class NativeStatus:
 def stale_reason() -> str | None:
     """Why the compiled build on disk may not run (None: it matches its sources)."""
     if not MANIFEST_PATH.exists():
-        return "no compiled build (make setup builds one)"
+        return NO_BUILD
     try:
         manifest = json.loads(MANIFEST_PATH.read_text())
         recorded: dict[str, str] = manifest["modules"]
@@ -209,7 +210,7 @@ def install_guard() -> NativeStatus:
     if os.environ.get(PURE_PYTHON_ENV, "") not in ("", "0"):
         reason: str | None = f"{PURE_PYTHON_ENV} is set"
     elif not artifacts:
-        reason = "no compiled build (make setup builds one)"
+        reason = NO_BUILD
     else:
         reason = stale_reason()
         if reason is not None:

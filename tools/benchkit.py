@@ -26,6 +26,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from dorahand_native import PURE_PYTHON_ENV
+
 
 @dataclass(frozen=True)
 class Measurement:
@@ -136,7 +138,7 @@ def pure_python_value(module: str, expression: str, timeout_s: float = 300.0) ->
     )
     out = subprocess.run(
         [sys.executable, "-c", script],
-        env=dict(os.environ, DORAHAND_PURE_PYTHON="1"),
+        env={**os.environ, PURE_PYTHON_ENV: "1"},
         capture_output=True,
         text=True,
         timeout=timeout_s,

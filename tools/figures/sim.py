@@ -3,11 +3,11 @@
 ``sim_rtf_3f`` — simulated seconds per wall second (median of three runs) of the complete
 3-finger hand in virtual time (main board, pico, three finger boards with their plants, the CAN
 medium, the SPI link), with a host connected over TCP so that the 60 Hz state stream is built,
-encoded and sent. Baseline: the
-aim of 10 (issue 5). Extras: the same hand with no host (no stream) and the hand with its fingers
-unplugged (main board + pico only), to show where the time goes, and ``pure_python_rtf``: the
-whole hand with its stream on the pure-Python simulator, in a process of its own (the value is the
-build that runs: compiled by mypyc where ``make setup`` built it; :mod:`dorahand_native`).
+encoded and sent. Baseline: the aim of 10 (issue 5). Extras: the same hand with no host (no
+stream) and the hand with its fingers unplugged (main board + pico only), to show where the time
+goes, and ``pure_python_rtf``: the whole hand with its stream on the pure-Python simulator, in a
+process of its own (the value is the build that runs: compiled by mypyc where ``make setup`` built
+it; :mod:`dorahand_native`).
 
 ``host_rtt_ms`` — latency of command → first state that reflects it, on a real-time hand, over
 TCP and over the pty, with the emulator in its own process (``dorahand-sim``, as a user runs it)
