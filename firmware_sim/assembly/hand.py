@@ -56,6 +56,7 @@ from firmware_sim.peripherals.gpio import GpioLine, TriggerGenerator
 from firmware_sim.peripherals.mcp2515 import Mcp2515
 from firmware_sim.power import DetectionAdc, PowerModule, SlotConnector, SlotPins, SlotPowerSwitch
 from firmware_sim.runtime import Clock, LatenessSummary, RealTimeClock, VirtualClock
+from firmware_sim.runtime.crossthread import call_and_wait
 
 log = logging.getLogger(__name__)
 
@@ -564,24 +565,9 @@ class VirtualHand:
             return fn()
         if threading.get_ident() == self._clock_thread_id:
             return fn()
-        done = threading.Event()
-        box: list[Any] = []
-
-        def run() -> None:
-            try:
-                box.append((True, fn()))
-            except Exception as exc:  # noqa: BLE001 - re-raised in the calling thread
-                box.append((False, exc))
-            done.set()
-
-        clock.call_soon_threadsafe(run)
-        if not done.wait(CALL_TIMEOUT_S):
-            raise TimeoutError("the hand's clock thread did not run the call in time")
-        ok, value = box[0]
-        if not ok:
-            raise value
-        result: T = value
-        return result
+        return call_and_wait(
+            clock.call_soon_threadsafe, fn, CALL_TIMEOUT_S, "the hand's clock thread"
+        )
 
     # ---- looking inside (for tests and scripts) ----
 

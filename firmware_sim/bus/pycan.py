@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import errno
 import logging
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import can
@@ -115,6 +116,18 @@ def _frame_from_message(msg: can.Message, where: str) -> CanFrame | None:
     except FrameError as exc:
         log.warning("%s: frame %s from python-can ignored: %s", where, msg, exc)
         return None
+
+
+def _received_frames(bus: can.BusABC, where: str) -> Iterator[CanFrame]:
+    """The frames ``bus`` has received by now, without waiting: at most
+    :data:`MAX_FRAMES_PER_POLL` messages per call (error frames and malformed ones skipped)."""
+    for _ in range(MAX_FRAMES_PER_POLL):
+        msg = bus.recv(timeout=0)
+        if msg is None:
+            return
+        frame = _frame_from_message(msg, where)
+        if frame is not None:
+            yield frame
 
 
 class PythonCanLink:
@@ -226,13 +239,7 @@ class PythonCanLink:
             return 0
         ctrl = self.controller
         n = 0
-        for _ in range(MAX_FRAMES_PER_POLL):
-            msg = self.bus.recv(timeout=0)
-            if msg is None:
-                break
-            frame = _frame_from_message(msg, self.name)
-            if frame is None:
-                continue
+        for frame in _received_frames(self.bus, self.name):
             mode = ctrl.can_mode()
             if mode is NodeMode.SLEEP:
                 ctrl.can_bus_activity()
@@ -327,14 +334,9 @@ class PythonCanBridge:
         if gateway is None or self._closed:
             return 0
         n = 0
-        for _ in range(MAX_FRAMES_PER_POLL):
-            msg = self.bus.recv(timeout=0)
-            if msg is None:
-                break
-            frame = _frame_from_message(msg, self.name)
-            if frame is not None:
-                gateway.send(frame)
-                n += 1
+        for frame in _received_frames(self.bus, self.name):
+            gateway.send(frame)
+            n += 1
         self.injected += n
         return n
 

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 from firmware_sim.assembly.hand import VirtualHand
+from firmware_sim.runtime.crossthread import call_and_wait
 
 T = TypeVar("T")
 
@@ -81,24 +82,7 @@ class PacedHand:
         """Run ``fn()`` on the clock thread between two clock steps and return its result."""
         if threading.get_ident() == self._thread.ident:
             return fn()
-        done = threading.Event()
-        box: list[tuple[bool, Any]] = []
-
-        def run() -> None:
-            try:
-                box.append((True, fn()))
-            except Exception as exc:  # noqa: BLE001 - re-raised in the calling thread
-                box.append((False, exc))
-            done.set()
-
-        self._calls.put(run)
-        if not done.wait(CALL_TIMEOUT_S):
-            raise TimeoutError("the paced hand's clock thread did not run the call in time")
-        ok, value = box[0]
-        if not ok:
-            raise value
-        result: T = value
-        return result
+        return call_and_wait(self._calls.put, fn, CALL_TIMEOUT_S, "the paced hand's clock thread")
 
     def wait_until(self, predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
         """Poll ``predicate`` (run between clock steps) until it holds or ``timeout_s`` passes."""
