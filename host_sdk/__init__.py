@@ -29,6 +29,8 @@ if TYPE_CHECKING:
         DoraHandError,
         FingerNotPresent,
         LeaseError,
+        MoveIncomplete,
+        StaleState,
         VersionMismatch,
         WaitTimeout,
     )
@@ -64,6 +66,8 @@ _EXPORTS = {
     "LeaseError": "host_sdk.errors",
     "FingerNotPresent": "host_sdk.errors",
     "WaitTimeout": "host_sdk.errors",
+    "MoveIncomplete": "host_sdk.errors",
+    "StaleState": "host_sdk.errors",
 }
 
 __all__ = [
@@ -87,7 +91,9 @@ __all__ = [
     "JointState",
     "LeaseError",
     "LoopStats",
+    "MoveIncomplete",
     "SessionRecorder",
+    "StaleState",
     "TactileModule",
     "VersionMismatch",
     "Versions",

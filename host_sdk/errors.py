@@ -21,7 +21,9 @@ are translated at the boundary with ``raise ... from``, so the original stays in
     ├── LeaseError                another client controls the hand (take over explicitly)
     ├── FingerNotPresent          a command names a finger that is not plugged in (also ValueError)
     ├── WaitTimeout               ``wait_for``/``expect`` saw no matching state in time
-    │                             (also TimeoutError; carries the recent states)
+    │   │                         (also TimeoutError; carries the recent states)
+    │   ├── MoveIncomplete        ``move(wait=True)``: joints that did not arrive, and by how much
+    │   └── StaleState            ``state()``: the newest state is too old (the link went quiet)
     └── StrategyError             a vendor strategy or flat vector is malformed (also ValueError)
 
 Example::
@@ -49,7 +51,9 @@ __all__ = [
     "InvalidUrl",
     "LeaseError",
     "LeaseRejected",
+    "MoveIncomplete",
     "ProtocolViolation",
+    "StaleState",
     "StrategyError",
     "TransportError",
     "VersionMismatch",
@@ -119,7 +123,14 @@ class CommandTimeout(CommandError, TimeoutError):
 
 
 class LeaseError(DoraHandError):
-    """This client does not hold the control lease (another one does, or it was taken over)."""
+    """This client does not hold the control lease (another one does, or it was taken over).
+
+    ``holder``: the name of the client that holds it, where the hand said ('' if not known).
+    """
+
+    def __init__(self, message: str, holder: str = "") -> None:
+        self.holder = holder
+        super().__init__(message)
 
 
 class LeaseRejected(CommandRejected, LeaseError):
@@ -147,6 +158,60 @@ class WaitTimeout(DoraHandError, TimeoutError):
         if self.recent:
             msg += f"; last state: {self.recent[-1]}"
         super().__init__(msg)
+
+
+class MoveIncomplete(WaitTimeout):
+    """``move(wait=True)`` ended with joints short of their targets.
+
+    ``missed``: alias → (position °, target °) of each joint that did not arrive, and only
+    those. ``blocked``: the wait ended early because those joints stopped moving short of their
+    targets (held by an object, a hard stop, or another command), not at the timeout.
+    """
+
+    def __init__(
+        self,
+        missed: dict[str, tuple[float, float]],
+        timeout_s: float,
+        recent: Sequence[object] = (),
+        *,
+        blocked: bool = False,
+        tolerance_deg: float = 0.0,
+    ) -> None:
+        self.missed = dict(missed)
+        self.blocked = blocked
+        parts = ", ".join(
+            f"{alias} at {pos:.2f}° ({abs(target - pos):.2f}° short of {target:g}°)"
+            for alias, (pos, target) in self.missed.items()
+        )
+        self.what = f"the move ({parts})"
+        self.timeout_s = timeout_s
+        self.recent = tuple(recent)
+        within = f" within ±{tolerance_deg:g}°" if tolerance_deg else ""
+        if blocked:
+            msg = (
+                f"the move stopped short{within}: {parts}; these joints stopped moving "
+                "(blocked by an object or a hard stop?)"
+            )
+        else:
+            msg = f"the move did not arrive{within} in {timeout_s:.2f} s: {parts}"
+        DoraHandError.__init__(self, msg)
+
+
+class StaleState(WaitTimeout):
+    """The newest state from the hand is older than allowed (``age_s``); ``state`` is it."""
+
+    def __init__(self, state: object, age_s: float, max_age_s: float, why: str = "") -> None:
+        self.state = state
+        self.age_s = age_s
+        self.what = "a fresh state"
+        self.timeout_s = max_age_s
+        self.recent = (state,)
+        detail = f" ({why})" if why else ""
+        DoraHandError.__init__(
+            self,
+            f"the newest state from the hand is {age_s:.2f} s old, more than the "
+            f"{max_age_s:g} s allowed{detail}: hand.last_state still holds it",
+        )
 
 
 class StrategyError(DoraHandError, ValueError):

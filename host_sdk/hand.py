@@ -39,6 +39,8 @@ import logging
 import math
 import os
 import queue
+import socket
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -57,7 +59,9 @@ from host_sdk.errors import (
     FingerNotPresent,
     LeaseError,
     LeaseRejected,
+    MoveIncomplete,
     ProtocolViolation,
+    StaleState,
     VersionMismatch,
     WaitTimeout,
 )
@@ -83,6 +87,7 @@ from protocol.host import (
     decode_message,
     encode_message,
 )
+from protocol.host import limits as host_limits
 from protocol.host import messages as m
 from protocol.host.enums import ALL
 from protocol.params import ConfigState
@@ -91,6 +96,8 @@ from protocol.units import gram_force_to_newton
 __all__ = [
     "DEFAULT_COMMAND_TIMEOUT_S",
     "DEFAULT_HELLO_TIMEOUT_S",
+    "DEFAULT_STALE_AFTER_S",
+    "DEFAULT_TOLERANCE_DEG",
     "DEFAULT_WATCHDOG_TIMEOUT_S",
     "HEARTBEAT_INTERVAL_S",
     "ConfigDifference",
@@ -100,6 +107,7 @@ __all__ = [
     "Lease",
     "NetworkConfig",
     "Versions",
+    "default_client_name",
 ]
 
 log = logging.getLogger(__name__)
@@ -122,7 +130,42 @@ DEFAULT_WATCHDOG_TIMEOUT_S = 0.5
 without commands (vendor-and-peers §1); 0.5 s leaves room for a busy host. None disarms it."""
 
 MEASURED_JOINT_SPEED_DPS = 70.0
-"""The joints' measured speed, °/s (hand-spec §1), for default ``move(wait=True)`` timeouts."""
+"""The joints' measured speed, °/s (hand-spec §1), for default ``move(wait=True)`` timeouts of
+joints whose speed this client has not set."""
+
+DEFAULT_TOLERANCE_DEG = 0.1
+"""``move(wait=True)``'s default arrival band, ±°: the joint sensors' precision (hand-spec §1:
+Hall-effect, 0.01° resolution, ±0.1° precision). A looser band returns before the joint is
+there (0.5° returned at 29.5° for a 30° target)."""
+
+MOVE_SETTLE_S = 0.5
+"""Time a position move needs beyond distance/speed, s: speeding up, slowing down and settling
+into ±0.1°. Assumption (not given): the emulator takes about 0.2 s for a 30° move at 70 °/s
+(in the band 0.6 s after the command, 0.43 s of it at full speed); 0.5 s leaves room."""
+
+MOVE_TIMEOUT_MARGIN = 2.0
+"""Factor on a move's expected time for its default timeout (a loaded host, a heavier finger)."""
+
+MOVE_LINK_S = 0.5
+"""Added to every default move timeout, s: the command's way to the finger and the states' way
+back (the state stream is 60 Hz at most)."""
+
+BLOCKED_STILL_S = 0.4
+"""``move(wait=True)`` ends early, with :class:`MoveIncomplete` ``blocked=True``, when every
+joint not yet there has stood still (moved under :data:`BLOCKED_BAND_DEG`) for this long, in
+the hand's time, s: in contact with an object, it will not arrive however long one waits."""
+
+BLOCKED_BAND_DEG = 0.05
+"""A joint moving less than this in :data:`BLOCKED_STILL_S` counts as standing still, °."""
+
+BLOCKED_MIN_SHORT_DEG = 1.0
+"""Only a joint further than this from its target can count as blocked, °: one settling into
+the last degree keeps the full timeout."""
+
+DEFAULT_STALE_AFTER_S = 1.0
+""":meth:`Hand.state` refuses a state older than this plus two report periods, s (a 60 Hz
+stream sends one every 17 ms; a second without one means the link or the hand went quiet).
+``Hand.connect(stale_after_s=...)`` changes it; ``hand.last_state`` never refuses."""
 
 STATE_HISTORY = 16
 """Recent states kept for error messages (``WaitTimeout.recent``)."""
@@ -165,6 +208,34 @@ _MOTION_TYPES = frozenset(
 sending). ``Stop`` is not among them: an emergency stop goes out from any client, watchers too."""
 
 T = TypeVar("T")
+
+
+def default_client_name(program: str | None = None) -> str:
+    """The name a client gives the hand unless told otherwise: ``program@host:pid``.
+
+    Other clients see it (a :class:`~host_sdk.errors.LeaseError` names the holder), so it says
+    which program on which machine holds the hand. ``program``: the script's name by default
+    (``sys.argv[0]`` without its folder and ``.py``; ``python`` for ``-c`` and the REPL).
+    Shortened to the protocol's 32 bytes (the host's name first, then the program's).
+    """
+    if program is None:
+        arg0 = sys.argv[0] if sys.argv and sys.argv[0] else ""
+        program = Path(arg0).name.removesuffix(".py") if arg0 not in ("", "-c", "-") else ""
+        if program == "__main__" and sys.argv:
+            program = Path(arg0).parent.name or "python"
+        program = program or "python"
+    host = socket.gethostname().split(".")[0] or "host"
+    pid = f":{os.getpid()}"
+    limit = host_limits.CLIENT_NAME_MAX_BYTES
+
+    def size(text: str) -> int:
+        return len(text.encode("utf-8"))
+
+    while size(f"{program}@{host}{pid}") > limit and size(host) > 8:
+        host = host[:-1]
+    while size(f"{program}@{host}{pid}") > limit and program:
+        program = program[:-1]
+    return f"{program}@{host}{pid}"
 
 
 # --------------------------------------------------------------------------- result objects
@@ -441,13 +512,16 @@ class Hand:
         transport: Transport,
         *,
         url: TransportUrl | None = None,
-        client_name: str = "host_sdk",
+        client_name: str | None = None,
         command_timeout_s: float = DEFAULT_COMMAND_TIMEOUT_S,
         watchdog_timeout_s: float | None = DEFAULT_WATCHDOG_TIMEOUT_S,
         watchdog_behaviour: WatchdogBehaviour = WatchdogBehaviour.HOLD,
         reconnect: bool = False,
+        stale_after_s: float = DEFAULT_STALE_AFTER_S,
     ) -> None:
         """Wrap an *opened* transport; most users call :meth:`connect` instead."""
+        if not stale_after_s > 0:
+            raise ValueError(f"stale_after_s must be positive, got {stale_after_s!r}")
         if not command_timeout_s > 0:
             raise ValueError(f"command_timeout_s must be positive, got {command_timeout_s!r}")
         if watchdog_timeout_s is not None and not 0.05 <= watchdog_timeout_s <= 60:
@@ -456,7 +530,12 @@ class Hand:
             )
         if reconnect and url is None:
             raise ValueError("reconnect=True needs a URL to reconnect to")
-        self.client_name = client_name
+        self.client_name = default_client_name() if client_name is None else client_name
+        """The name other clients see for this one (``program@host:pid`` by default)."""
+        self.stale_after_s = float(stale_after_s)
+        """:meth:`state` refuses a state older than this (plus two report periods), s."""
+        self._speeds_dps: dict[str, float] = {}
+        """Move speeds this client set, by vendor joint name, °/s (for move timeouts)."""
         self.url = url or transport.url
         self.command_timeout_s = float(command_timeout_s)
         self.watchdog_timeout_s = watchdog_timeout_s
@@ -499,6 +578,7 @@ class Hand:
         self.stats: dict[str, int] = collections.Counter()
         self._threads: list[threading.Thread] = []
         self._reader: threading.Thread | None = None
+        self._close_callbacks: list[Callable[[], None]] = []
         self._start_thread(self._dispatch_loop, "dispatch")
         self._start_thread(self._heartbeat_loop, "heartbeat")
         self._start_reader()
@@ -514,8 +594,9 @@ class Hand:
         command_timeout: float = DEFAULT_COMMAND_TIMEOUT_S,
         control: Literal["acquire", "watch", "take_over"] = "acquire",
         reconnect: bool = False,
-        client_name: str = "host_sdk",
+        client_name: str | None = None,
         watchdog_timeout_s: float | None = DEFAULT_WATCHDOG_TIMEOUT_S,
+        stale_after_s: float = DEFAULT_STALE_AFTER_S,
     ) -> Hand:
         """Open the link, exchange hello/version, and (by default) take the control lease.
 
@@ -526,6 +607,13 @@ class Hand:
         (never command), ``"take_over"`` (take control from whoever has it).
         ``reconnect``: after a lost connection, keep reopening the link in the background (and
         take the lease back if this client held it); commands raise ConnectionLost meanwhile.
+        ``client_name``: what other clients see (e.g. in a LeaseError); ``program@host:pid`` by
+        default (:func:`default_client_name`). ``stale_after_s``: :meth:`state` raises
+        :class:`~host_sdk.errors.StaleState` for a state older than this (plus two report
+        periods).
+
+        For an in-process emulator (``firmware_sim``'s ``VirtualHand`` in virtual time) use
+        ``sim.connect()``: it runs the emulator's clock while the client is open.
 
         :raises InvalidUrl: (ValueError) a malformed URL.
         :raises ConnectionFailed: the link cannot be opened or nothing answered the hello.
@@ -547,6 +635,7 @@ class Hand:
                 command_timeout_s=command_timeout,
                 watchdog_timeout_s=watchdog_timeout_s,
                 reconnect=reconnect,
+                stale_after_s=stale_after_s,
             )
         except BaseException:
             transport.close()
@@ -590,7 +679,9 @@ class Hand:
                 detail = (
                     f"{got} bytes came back but no valid frame: is it a DoraHand?"
                     if got
-                    else "nothing came back"
+                    else "the hand answered nothing: if it is an in-process VirtualHand in "
+                    "virtual time, its clock is not running; connect with sim.connect(), "
+                    "which runs it (docs/tutorial.md)"
                 )
                 raise ConnectionFailed(
                     f"the hand at {self.url} did not answer the hello within {timeout:g} s "
@@ -630,9 +721,12 @@ class Hand:
             self.lease.acquire()
         except CommandRejected as exc:
             if exc.code in (RejectCode.LEASE_HELD, RejectCode.NOT_LEASE_HOLDER):
+                holder = exc.reason.removesuffix(" holds the control lease")
+                holder = self.lease.holder or ("" if holder == exc.reason else holder)
                 raise LeaseError(
                     f"another client controls the hand ({exc.reason}); connect with "
-                    "control='watch' to watch it or control='take_over' to take control"
+                    "control='watch' to watch it or control='take_over' to take control",
+                    holder,
                 ) from exc
             raise
 
@@ -662,6 +756,20 @@ class Hand:
         for th in self._threads:
             if th is not me:
                 th.join(2.0)
+        for cb in reversed(self._close_callbacks):
+            try:
+                cb()
+            except Exception:  # one failing callback must not keep the others from running
+                log.exception("close callback %r raised", cb)
+
+    def on_close(self, callback: Callable[[], None]) -> Callable[[], None]:
+        """Call ``callback()`` once this client is closed (after its link and threads are).
+
+        ``VirtualHand.connect`` uses it to stop the emulator's background clock. Returns a
+        function that removes the callback.
+        """
+        self._close_callbacks.append(callback)
+        return lambda: self._remove(self._close_callbacks, callback)
 
     def __enter__(self) -> Hand:
         return self
@@ -701,20 +809,45 @@ class Hand:
         """The latest state received, or None before the first one."""
         return self._last_state
 
-    def state(self, timeout: float = 1.0) -> HandState:
-        """The latest state; waits up to ``timeout`` s for the first one after connecting.
+    @property
+    def max_state_age_s(self) -> float:
+        """The oldest state :meth:`state` returns, s: ``stale_after_s`` plus two report periods."""
+        rate = self.report_rate_hz if self.report_rate_hz > 0 else 1
+        return self.stale_after_s + 2.0 / rate
 
-        :raises WaitTimeout: no state has arrived (is the report rate 0 or the link dead?).
+    def state(self, timeout: float = 1.0) -> HandState:
+        """The latest state, never a stale one; waits up to ``timeout`` s for a fresh one.
+
+        A state is fresh while its ``age_s`` (time since it arrived) is at most
+        :attr:`max_state_age_s` (``stale_after_s``, 1 s by default, plus two report periods).
+        For whatever came last, however old, read :attr:`last_state`.
+
+        :raises ConnectionLost: the link broke (and ``reconnect`` is off).
+        :raises StaleState: (a WaitTimeout) no fresh state: the link or the hand went quiet; it
+            says how old the newest one is and carries it (``.state``).
+        :raises WaitTimeout: no state has arrived at all (is the report rate 0?).
         """
         deadline = time.monotonic() + timeout
+        max_age = self.max_state_age_s
         with self._state_cond:
-            while self._last_state is None:
+            while True:
                 self._raise_if_lost()
+                last = self._last_state
+                if last is not None and last.age_s <= max_age:
+                    return last
                 remaining = deadline - time.monotonic()
                 if remaining <= 0 or self._closing.is_set():
-                    raise WaitTimeout("a first state from the hand", timeout)
+                    if last is None:
+                        raise WaitTimeout("a first state from the hand", timeout)
+                    why = (
+                        "the client is closed"
+                        if self._closing.is_set()
+                        else "reconnecting"
+                        if not self._connected.is_set()
+                        else f"none came in the last {timeout:g} s"
+                    )
+                    raise StaleState(last, last.age_s, max_age, why)
                 self._state_cond.wait(remaining)
-            return self._last_state
 
     def wait_until_ready(self, timeout: float = DEFAULT_HELLO_TIMEOUT_S) -> HandState:
         """Wait until every board the hand detects is up and in its state stream.
@@ -919,17 +1052,24 @@ class Hand:
         *,
         speed_dps: float | None = None,
         wait: bool = False,
-        tolerance_deg: float = 0.5,
+        tolerance_deg: float = DEFAULT_TOLERANCE_DEG,
         timeout: float | None = None,
     ) -> HandState | None:
         """Position mode: move the named joints to their targets (°); others stay put.
 
         ``speed_dps``: set these joints' move speed first (it stays set). ``wait``: block until
-        every target is reached within ``tolerance_deg`` (returns that state) or ``timeout``
-        s pass (default: from the distance at the speed, with margin).
+        every target is reached within ``tolerance_deg`` (±0.1°, the sensors' precision,
+        hand-spec §1) and return that state. ``timeout``: default from the farthest joint's
+        distance at its speed (the one this client set, else the measured 70 °/s) plus
+        :data:`MOVE_SETTLE_S` for speeding up, slowing down and settling, times
+        :data:`MOVE_TIMEOUT_MARGIN`, plus :data:`MOVE_LINK_S`. A wait ends early when every
+        joint still short of its target (by over 1°) has stood still for
+        :data:`BLOCKED_STILL_S`: in contact with an object it will not arrive.
 
         :raises ValueError: unknown joint or a target outside ±90° (nothing is sent).
-        :raises WaitTimeout: ``wait`` and a joint did not get there (blocked by an object?).
+        :raises MoveIncomplete: (a WaitTimeout) ``wait`` and joints did not get there; it names
+            only those, with where each stopped and how far short (``.missed``), and whether
+            they were blocked (``.blocked``) or the time ran out.
         """
         cmd = JointCommand.create(ControlMode.POSITION, targets_deg, self.layout)
         if not tolerance_deg > 0:
@@ -939,35 +1079,59 @@ class Hand:
         self.send(cmd)
         if not wait:
             return None
-        if timeout is None:
-            start = self._last_state
-            far = max(
-                (
-                    abs(v - start.joints[n].position_deg)
-                    for n, v in cmd.targets.items()
-                    if start is not None and n in start.joints
-                ),
-                default=180.0,
-            )
-            timeout = far / min(speed_dps or MEASURED_JOINT_SPEED_DPS, 500.0) * 2.0 + 1.0
         targets = dict(cmd.targets)
-
-        def arrived(s: HandState) -> bool:
-            return all(
-                n in s.joints and abs(s.joints[n].position_deg - v) <= tolerance_deg
-                for n, v in targets.items()
-            )
-
+        if timeout is None:
+            timeout = self._move_timeout(targets)
+        watch = _MoveWatch(targets, tolerance_deg)
         try:
-            return self.wait_for(arrived, timeout, "the move")
-        except WaitTimeout as exc:
-            last = self._last_state
-            where = ", ".join(
-                f"{last.joints[n].alias} at {last.joints[n].position_deg:.1f}° (target {v:g}°)"
+            return self.wait_for(watch.done, timeout, "the move")
+        except (WaitTimeout, _Blocked):
+            last = watch.last or self._last_state
+            missed = {
+                last.joints[n].alias: (last.joints[n].position_deg, v)
                 for n, v in targets.items()
-                if last is not None and n in last.joints
-            )
-            raise WaitTimeout(f"the move ({where})", timeout, exc.recent) from None
+                if last is not None
+                and n in last.joints
+                and abs(last.joints[n].position_deg - v) > tolerance_deg
+            }
+            raise MoveIncomplete(
+                missed,
+                timeout,
+                list(self._history),
+                blocked=watch.blocked,
+                tolerance_deg=tolerance_deg,
+            ) from None
+
+    def _move_timeout(self, targets: Mapping[str, float]) -> float:
+        """The default timeout of a move to ``targets`` (see :meth:`move`), s."""
+        start = self._last_state
+        expected = 0.0
+        for name, target in targets.items():
+            far = 180.0
+            if start is not None and name in start.joints:
+                far = abs(target - start.joints[name].position_deg)
+            speed = self._speeds_dps.get(name, MEASURED_JOINT_SPEED_DPS)
+            expected = max(expected, far / speed)
+        return (expected + MOVE_SETTLE_S) * MOVE_TIMEOUT_MARGIN + MOVE_LINK_S
+
+    def open(self, *, wait: bool = False, speed_dps: float | None = None) -> HandState | None:
+        """Open the hand: every present finger to the OPEN gesture, in position mode.
+
+        The fingers bend back to -30° at the knuckle with the outer joints and the palm bases
+        at 0° (:data:`host_sdk.vendor.GESTURES_3F` ``"OPEN"``, this SDK's choice of angles),
+        so an object in the hand is let go of and the hand is ready to approach the next one.
+        Unlike :meth:`release` (motors off, the joints stay where they are) the joints move and
+        are held there. ``wait``/``speed_dps`` as for :meth:`move`.
+
+        :raises MoveIncomplete: ``wait`` and a joint did not get there.
+        """
+        from host_sdk.vendor import gesture
+
+        present = {j.name for j in self.layout.joints if self._present_mask & (1 << int(j.finger))}
+        targets = {n: v for n, v in gesture("OPEN").positions_deg.items() if n in present}
+        if not targets:
+            raise FingerNotPresent("any", self.fingers_present)
+        return self.move(targets, wait=wait, speed_dps=speed_dps)
 
     def set_current(self, targets_ma: Mapping[str, float]) -> None:
         """Current mode: drive the named joints at these currents (mA; joint 0 ≤ 700, joint 1
@@ -1018,9 +1182,15 @@ class Hand:
         self._request(m.Reset(), "reset")
 
     def release(self) -> None:
-        """Open the hand and let go of a grasped object (vendor ``hand_release``).
+        """Every motor off (vendor ``hand_release``): the joints stop being driven and stay
+        where they are; they do not open.
 
-        (The control lease is given back with ``hand.lease.release()``.)
+        The vendor does not document what ``hand_release`` does (vendor-and-peers §2.5); this
+        SDK and its emulator **assume** it cuts the drive of every joint, like a STOP that
+        lets go instead of holding. Joint 0 can then be back-driven by hand; joint 1's worm
+        gear holds itself (hand-spec §2), so a grasped object usually stays wedged. To let go
+        of an object, open the hand: :meth:`open`. (The control lease is given back with
+        ``hand.lease.release()``.)
         """
         self._request(m.Release(), "release")
 
@@ -1082,6 +1252,7 @@ class Hand:
                 )
             out.append(m.JointSpeed(int(spec.finger), spec.joint_id, v))
         self._request(m.SetSpeed(tuple(out)), "set speed")
+        self._speeds_dps.update((spec.name, v) for spec, v in items)
 
     def set_report_rate(self, rate_hz: int) -> None:
         """The state stream's rate, 1…60 Hz (the hand never reports faster than 60 Hz)."""
@@ -1225,7 +1396,8 @@ class Hand:
             )
             raise LeaseError(
                 f"cannot send {type(msg).__name__}: {why}; "
-                "call hand.lease.acquire() or hand.lease.take_over()"
+                "call hand.lease.acquire() or hand.lease.take_over()",
+                self.lease.holder if self.lease.role is LeaseRole.OTHER else "",
             )
 
     def _request(
@@ -1545,6 +1717,48 @@ class Hand:
                 continue
             self._on_event(Event(EventKind.RECONNECTED, f"reconnected to {self.url}"))
             return
+
+
+class _MoveWatch:
+    """The predicate of ``move(wait=True)``: arrived, or every joint short of its target stood
+    still (by the hand's clock) for :data:`BLOCKED_STILL_S`."""
+
+    def __init__(self, targets: Mapping[str, float], tolerance_deg: float) -> None:
+        self.targets = targets
+        self.tolerance_deg = tolerance_deg
+        self.blocked = False
+        self.last: HandState | None = None
+        self._still_since: dict[str, tuple[float, float]] = {}
+        """Joint → (position °, hand time s) where it was when it last moved."""
+
+    def done(self, s: HandState) -> bool:
+        self.last = s
+        short: list[str] = []
+        for name, target in self.targets.items():
+            if name not in s.joints:
+                short.append(name)
+                continue
+            pos = s.joints[name].position_deg
+            if abs(pos - target) > self.tolerance_deg:
+                short.append(name)
+            ref = self._still_since.get(name)
+            if ref is None or abs(pos - ref[0]) > BLOCKED_BAND_DEG:
+                self._still_since[name] = (pos, s.timestamp_s)
+        if not short:
+            return True
+        for name in short:
+            if name not in s.joints:
+                return False
+            if abs(s.joints[name].position_deg - self.targets[name]) <= BLOCKED_MIN_SHORT_DEG:
+                return False
+            if s.timestamp_s - self._still_since[name][1] < BLOCKED_STILL_S:
+                return False
+        self.blocked = True
+        raise _Blocked
+
+
+class _Blocked(Exception):
+    """Raised by :meth:`_MoveWatch.done` to end the wait (turned into MoveIncomplete)."""
 
 
 def _number(value: Any, what: str) -> float:

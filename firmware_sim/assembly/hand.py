@@ -35,10 +35,11 @@ import logging
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from mypy_extensions import mypyc_attr
 
+from firmware_sim.assembly.background import BackgroundClock
 from firmware_sim.assembly.finger_board import FingerBoard
 from firmware_sim.assembly.pico_board import PicoBoard
 from firmware_sim.assembly.variants import HandConfig, as_config
@@ -58,6 +59,9 @@ from firmware_sim.power import DetectionAdc, PowerModule, SlotConnector, SlotPin
 from firmware_sim.runtime import Clock, LatenessSummary, RealTimeClock, VirtualClock
 from firmware_sim.runtime.crossthread import call_and_wait
 
+if TYPE_CHECKING:
+    from host_sdk.hand import Hand
+
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
@@ -70,6 +74,11 @@ TRIGGER_PRIORITY = -5
 
 CALL_TIMEOUT_S = 5.0
 """How long a call from another thread waits for the real-time clock's thread to run it."""
+
+
+BOOT_TIMEOUT_S = 5.0
+"""Longest hand time :meth:`VirtualHand.connect` runs for the plugged fingers to come up, s (they
+take about 0.3 s: detection, soft start, boot)."""
 
 
 @mypyc_attr(native_class=False)
@@ -407,6 +416,8 @@ class VirtualHand:
         self._thread_error: BaseException | None = None
         self._started = False
         self._stopped = False
+        self._background: BackgroundClock | None = None
+        self._background_users = 0
         from firmware_sim.faults import FaultInjector
 
         self.faults = FaultInjector(self)
@@ -463,6 +474,9 @@ class VirtualHand:
         if self._stopped:
             return
         self._stopped = True
+        if self._background is not None:
+            self._background.stop()
+            self._background = None
         if isinstance(self.clock, RealTimeClock) and self._clock_thread is not None:
             self.clock.stop()
             self._clock_thread.join(timeout=5.0)
@@ -534,6 +548,10 @@ class VirtualHand:
         clock = self.clock
         if not isinstance(clock, VirtualClock):
             raise HandStateError("advance() is for virtual time; a real-time hand runs by itself")
+        background = self._live_background()
+        if background is not None and not background.on_clock_thread():
+            background.sleep_hand_time(seconds)  # its thread runs the clock: wait for it
+            return
         clock.advance(seconds)
 
     def run_until(
@@ -546,6 +564,13 @@ class VirtualHand:
         clock = self.clock
         end_ns = clock.now_ns + round(timeout_s * 1e9)
         step_ns = max(1, round(step_s * 1e9))
+        background = self._live_background()
+        if background is not None and not background.on_clock_thread():
+            while not background.call(predicate):
+                if clock.now_ns >= end_ns:
+                    return False
+                background.sleep_hand_time(step_s)
+            return True
         while not predicate():
             left = end_ns - clock.now_ns
             if left <= 0:
@@ -561,6 +586,9 @@ class VirtualHand:
         :raises TimeoutError: when the real-time clock's thread does not run it in time.
         """
         clock = self.clock
+        background = self._live_background()
+        if background is not None:
+            return background.call(fn)
         if not isinstance(clock, RealTimeClock) or not clock.running:
             return fn()
         if threading.get_ident() == self._clock_thread_id:
@@ -568,6 +596,66 @@ class VirtualHand:
         return call_and_wait(
             clock.call_soon_threadsafe, fn, CALL_TIMEOUT_S, "the hand's clock thread"
         )
+
+    # ---- a host client in the same process ----
+
+    def _live_background(self) -> BackgroundClock | None:
+        background = self._background
+        return background if background is not None and background.running else None
+
+    def run_in_background(self) -> BackgroundClock:
+        """Let a thread run this virtual-time hand's clock, following the wall clock.
+
+        For a host client in the same process (:meth:`connect` does it for you). Meanwhile
+        :meth:`advance` waits for the hand's time to pass, and the fault API and the other
+        methods run their work on the clock's thread. Stop it with its ``stop()``; the hand
+        stays powered, and :meth:`advance` drives it again.
+
+        :raises HandStateError: on a real-time hand (its clock already runs by itself).
+        """
+        if not isinstance(self.clock, VirtualClock):
+            raise HandStateError("a real-time hand's clock already runs by itself")
+        if self._background is None or not self._background.running:
+            self._background = BackgroundClock(self.clock.advance, lambda: self.clock.now).start()
+        return self._background
+
+    def connect(self, **kwargs: Any) -> Hand:
+        """A :class:`host_sdk.Hand` connected to this hand, its clock run in the background.
+
+        ``with sim.connect() as hand:`` is the way to drive an in-process hand with the SDK:
+        the hand's clock follows the wall clock on a thread (:meth:`run_in_background`) while
+        the returned client is open, so its waits and timeouts see the hand's time pass. Closing
+        the last client stops the thread. The plugged fingers are booted first (in virtual time,
+        as fast as the CPU allows), so they are operational when it returns. ``kwargs`` go to
+        :meth:`host_sdk.Hand.connect`.
+        """
+        from host_sdk.hand import Hand
+
+        if not self._started:
+            self.power_on()
+        if self.realtime:
+            return Hand.connect(self.url, **kwargs)
+        if self._live_background() is None:  # first boot the plugged fingers, as fast as it goes
+            wanted = set(self.config.plugged_slots)
+            self.run_until(
+                lambda: wanted <= set(self.main.hotswap.operational_slots()), BOOT_TIMEOUT_S
+            )
+        background = self.run_in_background()
+        self._background_users += 1
+
+        def done() -> None:
+            self._background_users -= 1
+            if self._background_users <= 0 and self._background is background:
+                background.stop()
+                self._background = None
+
+        try:
+            hand = Hand.connect(self.url, **kwargs)
+        except BaseException:
+            done()
+            raise
+        hand.on_close(done)
+        return hand
 
     # ---- looking inside (for tests and scripts) ----
 

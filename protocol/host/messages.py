@@ -813,7 +813,10 @@ class Reset(Message):
 @_tx(0x22)
 @dataclass(frozen=True, slots=True)
 class Release(Message):
-    """Open the hand and release a grasped object (vendor ``hand_release``)."""
+    """Every motor off (vendor ``hand_release``): the joints stop being driven and stay where they
+    are; the hand does not open. The vendor does not document ``hand_release``: that it cuts the
+    drive like STOP(RELEASE) is an assumption. To open the hand, send position targets (the SDK's
+    ``Hand.open()``)."""
 
 
 @_tx(0x23)

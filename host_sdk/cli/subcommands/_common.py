@@ -15,10 +15,11 @@ from collections.abc import Callable, Iterable
 from typing import Any, Literal
 
 from host_sdk.cli import DEFAULT_URL_ENV, CliError
-from host_sdk.errors import DoraHandError
-from host_sdk.hand import Hand
+from host_sdk.errors import DoraHandError, LeaseError
+from host_sdk.hand import Hand, default_client_name
 
-CLIENT_NAME = "dorahand-cli"
+CLIENT_PROGRAM = "dorahand"
+"""The program part of the CLI's client name (``dorahand@host:pid``, :func:`default_client_name`)."""
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -57,7 +58,13 @@ def connect(args: argparse.Namespace, *, watch: bool = False) -> Hand:
     if getattr(args, "take_over", False):
         control = "take_over"
     try:
-        return Hand.connect(url, control=control, client_name=CLIENT_NAME)
+        return Hand.connect(url, control=control, client_name=default_client_name(CLIENT_PROGRAM))
+    except LeaseError as exc:
+        who = f"'{exc.holder}'" if exc.holder else "another client"
+        raise CliError(
+            f"{who} controls the hand; add --take-over to take control from it "
+            "(versions, state, monitor and record only watch and need no control)"
+        ) from exc
     except DoraHandError as exc:
         raise CliError(str(exc)) from exc
 

@@ -1,4 +1,4 @@
-"""``dorahand release``: open the hand and let go of an object."""
+"""``dorahand release``: every motor off (the vendor's RELEASE); ``dorahand open`` opens the hand."""
 
 from __future__ import annotations
 
@@ -10,7 +10,13 @@ from host_sdk.cli.subcommands._common import add_take_over, connect, user_errors
 
 def add_subparser(subparsers: Any) -> None:
     """Register ``release``."""
-    p = subparsers.add_parser("release", help="open the hand and release an object")
+    p = subparsers.add_parser(
+        "release",
+        help="every motor off: the joints stay where they are (to open the hand: open)",
+        description="The vendor's RELEASE: every joint stops being driven and stays where it "
+        "is; it does not open the hand (an assumption: the vendor does not document it). "
+        "To let go of an object, use `dorahand open`.",
+    )
     add_take_over(p)
     p.set_defaults(func=run)
 
