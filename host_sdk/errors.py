@@ -164,8 +164,9 @@ class MoveIncomplete(WaitTimeout):
     """``move(wait=True)`` ended with joints short of their targets.
 
     ``missed``: alias → (position °, target °) of each joint that did not arrive, and only
-    those. ``blocked``: the wait ended early because those joints stopped moving short of their
-    targets (held by an object, a hard stop, or another command), not at the timeout.
+    those. ``blocked``: the wait ended early because those joints pushed at their current limit
+    while hardly moving, short of their targets (held by an object or a hard stop), not at the
+    timeout.
     """
 
     def __init__(
@@ -189,8 +190,8 @@ class MoveIncomplete(WaitTimeout):
         within = f" within ±{tolerance_deg:g}°" if tolerance_deg else ""
         if blocked:
             msg = (
-                f"the move stopped short{within}: {parts}; these joints stopped moving "
-                "(blocked by an object or a hard stop?)"
+                f"the move stopped short{within}: {parts}; these joints push at their current "
+                "limit without getting there (blocked by an object or a hard stop?)"
             )
         else:
             msg = f"the move did not arrive{within} in {timeout_s:.2f} s: {parts}"

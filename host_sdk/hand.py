@@ -39,6 +39,7 @@ import logging
 import math
 import os
 import queue
+import re
 import socket
 import sys
 import threading
@@ -150,13 +151,19 @@ MOVE_LINK_S = 0.5
 """Added to every default move timeout, s: the command's way to the finger and the states' way
 back (the state stream is 60 Hz at most)."""
 
-BLOCKED_STILL_S = 0.4
+BLOCKED_WINDOW_S = 0.4
 """``move(wait=True)`` ends early, with :class:`MoveIncomplete` ``blocked=True``, when every
-joint not yet there has stood still (moved under :data:`BLOCKED_BAND_DEG`) for this long, in
-the hand's time, s: in contact with an object, it will not arrive however long one waits."""
+joint not yet there has, for this long in the hand's time (s), driven at nearly its current
+limit while hardly moving: pressing on an object, it will not arrive however long one waits.
+Measured in the emulator: joint 0 closing on the 62 mm cylinder at 700 mA creeps at about
+2 °/s into the (elastic) object."""
 
-BLOCKED_BAND_DEG = 0.05
-"""A joint moving less than this in :data:`BLOCKED_STILL_S` counts as standing still, °."""
+BLOCKED_SPEED_FRACTION = 0.2
+"""Hardly moving: under this fraction of the joint's move speed (°/s over °/s)."""
+
+BLOCKED_CURRENT_FRACTION = 0.8
+"""Nearly at its current limit: at least this fraction of the joint's maximum current (the
+one this client set, else the vendor's 700 mA on joint 0, 400 mA on joint 1)."""
 
 BLOCKED_MIN_SHORT_DEG = 1.0
 """Only a joint further than this from its target can count as blocked, °: one settling into
@@ -536,6 +543,8 @@ class Hand:
         """:meth:`state` refuses a state older than this (plus two report periods), s."""
         self._speeds_dps: dict[str, float] = {}
         """Move speeds this client set, by vendor joint name, °/s (for move timeouts)."""
+        self._max_currents_ma: dict[str, float] = {}
+        """Maximum currents this client set, by vendor joint name, mA (for blocked moves)."""
         self.url = url or transport.url
         self.command_timeout_s = float(command_timeout_s)
         self.watchdog_timeout_s = watchdog_timeout_s
@@ -721,8 +730,7 @@ class Hand:
             self.lease.acquire()
         except CommandRejected as exc:
             if exc.code in (RejectCode.LEASE_HELD, RejectCode.NOT_LEASE_HOLDER):
-                holder = exc.reason.removesuffix(" holds the control lease")
-                holder = self.lease.holder or ("" if holder == exc.reason else holder)
+                holder = self.lease.holder or _holder_in(exc.reason)
                 raise LeaseError(
                     f"another client controls the hand ({exc.reason}); connect with "
                     "control='watch' to watch it or control='take_over' to take control",
@@ -1063,8 +1071,8 @@ class Hand:
         distance at its speed (the one this client set, else the measured 70 °/s) plus
         :data:`MOVE_SETTLE_S` for speeding up, slowing down and settling, times
         :data:`MOVE_TIMEOUT_MARGIN`, plus :data:`MOVE_LINK_S`. A wait ends early when every
-        joint still short of its target (by over 1°) has stood still for
-        :data:`BLOCKED_STILL_S`: in contact with an object it will not arrive.
+        joint still short of its target (by over 1°) has pushed at nearly its current limit
+        while hardly moving for :data:`BLOCKED_WINDOW_S`: on an object it will not arrive.
 
         :raises ValueError: unknown joint or a target outside ±90° (nothing is sent).
         :raises MoveIncomplete: (a WaitTimeout) ``wait`` and joints did not get there; it names
@@ -1082,7 +1090,12 @@ class Hand:
         targets = dict(cmd.targets)
         if timeout is None:
             timeout = self._move_timeout(targets)
-        watch = _MoveWatch(targets, tolerance_deg)
+        watch = _MoveWatch(
+            targets,
+            tolerance_deg,
+            self._speeds_dps,
+            {n: self._max_currents_ma.get(n, self.layout.joint(n).max_current_ma) for n in targets},
+        )
         try:
             return self.wait_for(watch.done, timeout, "the move")
         except (WaitTimeout, _Blocked):
@@ -1239,6 +1252,7 @@ class Hand:
                 )
             out.append(m.JointCurrentLimit(int(spec.finger), spec.joint_id, v))
         self._request(m.SetMaxCurrent(tuple(out)), "set max current")
+        self._max_currents_ma.update((spec.name, v) for spec, v in items)
 
     def set_speed(self, speeds_dps: Mapping[str, float] | float) -> None:
         """Speed of position moves per joint, °/s (0.1…1000); a single number applies to every
@@ -1720,16 +1734,28 @@ class Hand:
 
 
 class _MoveWatch:
-    """The predicate of ``move(wait=True)``: arrived, or every joint short of its target stood
-    still (by the hand's clock) for :data:`BLOCKED_STILL_S`."""
+    """The predicate of ``move(wait=True)``: arrived, or blocked — every joint still short of
+    its target (by over :data:`BLOCKED_MIN_SHORT_DEG`) has, for :data:`BLOCKED_WINDOW_S` of the
+    hand's time, pushed at nearly its current limit while moving at a fraction of its speed
+    (pressing on an object, the position loop saturated)."""
 
-    def __init__(self, targets: Mapping[str, float], tolerance_deg: float) -> None:
+    def __init__(
+        self,
+        targets: Mapping[str, float],
+        tolerance_deg: float,
+        speeds_dps: Mapping[str, float],
+        max_currents_ma: Mapping[str, float],
+    ) -> None:
         self.targets = targets
         self.tolerance_deg = tolerance_deg
+        self.speeds_dps = speeds_dps
+        self.max_currents_ma = max_currents_ma
         self.blocked = False
         self.last: HandState | None = None
-        self._still_since: dict[str, tuple[float, float]] = {}
-        """Joint → (position °, hand time s) where it was when it last moved."""
+        self._history: dict[str, collections.deque[tuple[float, float, float]]] = {
+            n: collections.deque() for n in targets
+        }
+        """Joint → recent (hand time s, position °, |current| mA)."""
 
     def done(self, s: HandState) -> bool:
         self.last = s
@@ -1738,27 +1764,54 @@ class _MoveWatch:
             if name not in s.joints:
                 short.append(name)
                 continue
-            pos = s.joints[name].position_deg
-            if abs(pos - target) > self.tolerance_deg:
+            js = s.joints[name]
+            if abs(js.position_deg - target) > self.tolerance_deg:
                 short.append(name)
-            ref = self._still_since.get(name)
-            if ref is None or abs(pos - ref[0]) > BLOCKED_BAND_DEG:
-                self._still_since[name] = (pos, s.timestamp_s)
+            hist = self._history[name]
+            hist.append((s.timestamp_s, js.position_deg, abs(js.current_ma)))
+            while len(hist) > 2 and s.timestamp_s - hist[1][0] >= BLOCKED_WINDOW_S:
+                hist.popleft()
         if not short:
             return True
-        for name in short:
-            if name not in s.joints:
-                return False
-            if abs(s.joints[name].position_deg - self.targets[name]) <= BLOCKED_MIN_SHORT_DEG:
-                return False
-            if s.timestamp_s - self._still_since[name][1] < BLOCKED_STILL_S:
-                return False
-        self.blocked = True
-        raise _Blocked
+        if all(self._is_blocked(name, s) for name in short):
+            self.blocked = True
+            raise _Blocked
+        return False
+
+    def _is_blocked(self, name: str, s: HandState) -> bool:
+        if name not in s.joints:
+            return False
+        if abs(s.joints[name].position_deg - self.targets[name]) <= BLOCKED_MIN_SHORT_DEG:
+            return False
+        hist = self._history[name]
+        t0, p0, _ = hist[0]
+        t1, p1, _ = hist[-1]
+        if t1 - t0 < BLOCKED_WINDOW_S:
+            return False
+        speed = self.speeds_dps.get(name, MEASURED_JOINT_SPEED_DPS)
+        if abs(p1 - p0) > BLOCKED_SPEED_FRACTION * speed * (t1 - t0):
+            return False
+        limit = self.max_currents_ma[name]
+        return limit > 0 and min(i for _, _, i in hist) >= BLOCKED_CURRENT_FRACTION * limit
 
 
 class _Blocked(Exception):
     """Raised by :meth:`_MoveWatch.done` to end the wait (turned into MoveIncomplete)."""
+
+
+_HOLDER_IN_REASON = (
+    re.compile(r"^(?P<name>.+) holds the control lease$"),
+    re.compile(r"held by (?P<name>.+)$"),
+)
+"""How a lease refusal's reason names the holder (the emulator's form, then a short one)."""
+
+
+def _holder_in(reason: str) -> str:
+    for pattern in _HOLDER_IN_REASON:
+        found = pattern.search(reason.strip())
+        if found:
+            return found.group("name")
+    return ""
 
 
 def _number(value: Any, what: str) -> float:

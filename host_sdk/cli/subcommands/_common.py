@@ -19,7 +19,7 @@ from host_sdk.errors import DoraHandError, LeaseError
 from host_sdk.hand import Hand, default_client_name
 
 CLIENT_PROGRAM = "dorahand"
-"""The program part of the CLI's client name (``dorahand@host:pid``, :func:`default_client_name`)."""
+"""The program part of the CLI's client name (``dorahand@host:pid``, see default_client_name)."""
 
 Handler = Callable[[argparse.Namespace], int]
 

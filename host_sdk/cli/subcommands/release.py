@@ -1,4 +1,4 @@
-"""``dorahand release``: every motor off (the vendor's RELEASE); ``dorahand open`` opens the hand."""
+"""``dorahand release``: every motor off (vendor RELEASE); ``dorahand open`` opens the hand."""
 
 from __future__ import annotations
 
