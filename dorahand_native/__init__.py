@@ -17,10 +17,20 @@ the build does not load, or when ``DORAHAND_PURE_PYTHON=1`` is set, every compil
 imported from its ``.py`` file instead (all of them: compiled modules call one another's C code
 directly, so a mix is not possible), and a stale build says so once in the log.
 :func:`native_status` tells which build runs.
+
+Docstrings: mypyc keeps none (a compiled class's ``__doc__`` is its signature, a method's is
+None), so ``help()`` would show users nothing. The modules users read in ``help()`` — the
+:class:`~firmware_sim.assembly.hand.VirtualHand` and its fault API — stay interpreted
+(:data:`NOT_COMPILED`). For the rest, the build also writes every compiled module's own and
+its classes' docstrings (:data:`DOCSTRINGS_PATH`), and the guard puts them back on each module
+and class as it is imported. Compiled methods and functions keep only their signature
+(CPython does not let their ``__doc__`` be set): read the source, or run with
+``DORAHAND_PURE_PYTHON=1``.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.abc
 import importlib.machinery
@@ -47,6 +57,9 @@ CRC-16, the SPI link's CRC-8), run thousands of times per simulated second. The 
 are ints at run time, which compiled code would turn into floats (mypyc unboxes ``float``)."""
 PACKAGE_DIR = Path(__file__).resolve().parent
 MANIFEST_PATH = PACKAGE_DIR / "manifest.json"
+DOCSTRINGS_PATH = PACKAGE_DIR / "docstrings.json"
+"""The compiled modules' docstrings, ``{module: {"": module doc, class name: class doc}}``,
+written by the build beside the manifest (:func:`source_docstrings`)."""
 GROUP_NAME = "dorahand_native.group"
 """mypyc's shared library for the whole group: ``dorahand_native/group__mypyc.*.so``."""
 SHARED_LIBRARY = GROUP_NAME + "__mypyc"
@@ -60,6 +73,11 @@ NOT_COMPILED = frozenset(
         # for its --help)
         "firmware_sim.sim_cli",
         "firmware_sim.bus.echo_node",
+        # the API users read in help(): the in-process hand and its fault injection (mypyc
+        # keeps no method docstrings); neither runs per tick but for a slot's wiring task
+        "firmware_sim.assembly.hand",
+        "firmware_sim.assembly.background",
+        "firmware_sim.faults",
     }
 )
 """Modules left interpreted; package ``__init__`` files are never compiled either (the guard must
@@ -87,6 +105,21 @@ def source_path(module: str) -> Path:
 def source_digest(module: str) -> str:
     """SHA-256 of a module's source, as the manifest records it."""
     return hashlib.sha256(source_path(module).read_bytes()).hexdigest()
+
+
+def source_docstrings(module: str) -> dict[str, str]:
+    """A module's own docstring (key ``""``) and its top-level classes', from its source."""
+    tree = ast.parse(source_path(module).read_text(encoding="utf-8"))
+    out: dict[str, str] = {}
+    doc = ast.get_docstring(tree, clean=False)
+    if doc:
+        out[""] = doc
+    for node in tree.body:
+        if isinstance(node, ast.ClassDef):
+            doc = ast.get_docstring(node)
+            if doc:
+                out[node.name] = doc
+    return out
 
 
 def interpreter_tag() -> str:
@@ -198,6 +231,71 @@ class _SourceFinder(importlib.abc.MetaPathFinder):
         return importlib.util.spec_from_file_location(fullname, source_path(fullname))
 
 
+class _DocLoader(importlib.abc.Loader):
+    """Loads a compiled module with its own loader, then gives it back its docstrings."""
+
+    def __init__(self, inner: importlib.abc.Loader, docs: dict[str, str]) -> None:
+        self.inner = inner
+        self.docs = docs
+
+    def create_module(self, spec: importlib.machinery.ModuleSpec) -> ModuleType | None:
+        return self.inner.create_module(spec)
+
+    def exec_module(self, module: ModuleType) -> None:
+        self.inner.exec_module(module)
+        restore_docstrings(module, self.docs)
+
+
+def restore_docstrings(module: ModuleType, docs: dict[str, str]) -> None:
+    """Set ``module.__doc__`` and its classes' ``__doc__`` from ``docs`` where they are empty or
+    a compiler's signature line."""
+    if "" in docs and not module.__doc__:
+        module.__doc__ = docs[""]
+    for name, doc in docs.items():
+        cls = getattr(module, name, None) if name else None
+        if not isinstance(cls, type) or cls.__module__ != module.__name__:
+            continue
+        current = cls.__doc__ or ""
+        if current.strip() and "\n--\n" not in current:
+            continue  # a real docstring: leave it
+        try:
+            cls.__doc__ = doc
+        except (AttributeError, TypeError):  # a type that does not allow it
+            log.debug("cannot set the docstring of %s.%s", module.__name__, name)
+
+
+class _DocFinder(importlib.abc.MetaPathFinder):
+    """Finds compiled modules as usual and wraps their loader in a :class:`_DocLoader`."""
+
+    def __init__(self, modules: Sequence[str]) -> None:
+        self.modules = frozenset(modules)
+        self._docs: dict[str, dict[str, str]] | None = None
+
+    def _all_docs(self) -> dict[str, dict[str, str]]:
+        if self._docs is None:
+            try:
+                loaded = json.loads(DOCSTRINGS_PATH.read_text(encoding="utf-8"))
+                self._docs = loaded if isinstance(loaded, dict) else {}
+            except (OSError, ValueError) as exc:
+                log.debug("no docstrings for the compiled modules: %s", exc)
+                self._docs = {}
+        return self._docs
+
+    def find_spec(
+        self,
+        fullname: str,
+        path: Sequence[str] | None,
+        target: ModuleType | None = None,
+    ) -> importlib.machinery.ModuleSpec | None:
+        if fullname not in self.modules:
+            return None
+        spec = importlib.machinery.PathFinder.find_spec(fullname, path)
+        docs = self._all_docs().get(fullname)
+        if spec is not None and spec.loader is not None and docs:
+            spec.loader = _DocLoader(spec.loader, docs)
+        return spec
+
+
 _status: NativeStatus | None = None
 
 
@@ -222,7 +320,9 @@ def install_guard() -> NativeStatus:
     if reason is None:
         reason = _load_failure()
     if reason is None:
-        _status = NativeStatus(compiled=True, reason="", modules=len(compiled_module_names()))
+        names = compiled_module_names()
+        sys.meta_path.insert(0, _DocFinder(names))
+        _status = NativeStatus(compiled=True, reason="", modules=len(names))
     else:
         if artifacts:
             modules = set(compiled_module_names()) | set(extension_modules())

@@ -87,9 +87,10 @@ def remove_extensions() -> int:
     for path in native.compiled_artifacts():
         path.unlink()
         removed += 1
-    if native.MANIFEST_PATH.exists():
-        native.MANIFEST_PATH.unlink()
-        removed += 1
+    for path in (native.MANIFEST_PATH, native.DOCSTRINGS_PATH):
+        if path.exists():
+            path.unlink()
+            removed += 1
     return removed
 
 
@@ -143,6 +144,8 @@ def build() -> None:
     # the sources must not have changed while they compiled
     if any(native.source_digest(n) != d for n, d in digests.items()):
         raise RuntimeError("a source changed during the build; run it again")
+    docs = {n: native.source_docstrings(n) for n in names}  # mypyc keeps none: help() needs them
+    native.DOCSTRINGS_PATH.write_text(json.dumps(docs, indent=1, sort_keys=True) + "\n")
     manifest = {
         "interpreter": native.interpreter_tag(),
         "opt_level": OPT_LEVEL,
