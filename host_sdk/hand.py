@@ -306,15 +306,18 @@ class NetworkConfig:
 
 @dataclass(frozen=True)
 class ConfigDifference:
-    """One parameter whose value differs from the factory default."""
+    """One parameter whose value differs from a reference (``factory``: the reference value;
+    ``reference``: what the reference was, e.g. ``"catalogue default"`` or ``"was"``)."""
 
     name: str
     unit: str
     factory: float
     value: float
+    reference: str = "catalogue default"
 
     def __str__(self) -> str:
-        return f"{self.name}: {self.value:g} {self.unit} (factory {self.factory:g})".rstrip()
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{self.name}: {self.value:g}{unit} ({self.reference} {self.factory:g})"
 
 
 CONFIG_FILE_FORMAT = "dorahand-finger-config/1"
@@ -328,15 +331,33 @@ class FingerConfig:
     finger: str
     values: Mapping[str, float]
 
-    def diff(self, against: Mapping[str, float] | None = None) -> list[ConfigDifference]:
-        """Parameters that differ from ``against`` (the factory defaults by default)."""
-        base = catalogue.factory_defaults() if against is None else against
+    def diff(
+        self, against: FingerConfig | Mapping[str, float] | None = None
+    ) -> list[ConfigDifference]:
+        """Parameters whose value differs from ``against``: another configuration (e.g. this
+        board's, saved when it was new: ``FingerConfig.load("left-factory.json")``) or a
+        mapping; by default the protocol catalogue's template values
+        (:func:`protocol.params.factory_defaults`).
+
+        A board's factory image is that template *plus its own factory calibration* (Hall
+        zero, angle window, current limits, loop gains tuned on its motors), which the hand
+        does not report apart: ``diff()`` of a board fresh from the factory lists that
+        calibration (35 parameters on the emulator's finger boards), while ``diff(baseline)``
+        against the board's own saved configuration is ``[]`` until something is changed.
+        """
+        if against is None:
+            base: Mapping[str, float] = catalogue.factory_defaults()
+            label = "catalogue default"
+        else:
+            base = against.values if isinstance(against, FingerConfig) else against
+            label = "was"
         out = []
         for name, value in self.values.items():
             ref = base.get(name)
             if ref is None or _same(ref, value):
                 continue
-            out.append(ConfigDifference(name, catalogue.param_by_name(name).unit, ref, value))
+            unit = catalogue.param_by_name(name).unit
+            out.append(ConfigDifference(name, unit, ref, value, label))
         return out
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -201,6 +201,50 @@ class HandState:
         faults = f" faults={dict(self.faults)}" if self.faults else ""
         return f"HandState(seq={self.seq}, t={self.timestamp_s:.3f}s, {joints}{faults})"
 
+    def __repr__(self) -> str:
+        """One line: seq, hand time, age, joint positions (°), the largest module force and any
+        faults; :meth:`dump` gives everything."""
+        joints = " ".join(f"{js.alias}={js.position_deg:.1f}" for js in self.joints.values())
+        strongest = max(self.tactile.values(), key=lambda mod: mod.force_mn, default=None)
+        force = (
+            f" max force {strongest.name}={strongest.force_mn:.0f}mN"
+            if strongest is not None and strongest.force_mn > 0
+            else ""
+        )
+        faults = (
+            " faults=" + ",".join(f"{k}:{v.name}" for k, v in self.faults.items())
+            if self.faults
+            else ""
+        )
+        return (
+            f"<HandState {self.layout.product} seq={self.seq} t={self.timestamp_s:.3f}s "
+            f"age={self.age_s:.2f}s {joints}{force}{faults}>"
+        )
+
+    def dump(self) -> str:
+        """Every field, one line per joint and tactile module (what ``repr`` leaves out)."""
+        lines = [
+            f"HandState {self.layout.product} seq {self.seq}, hand time {self.timestamp_s:.6f} s, "
+            f"age {self.age_s:.3f} s",
+            f"  present {', '.join(self.fingers_present) or '-'}; "
+            f"reporting {', '.join(self.fingers_reporting) or '-'}",
+        ]
+        for js in self.joints.values():
+            lines.append(
+                f"  {js.alias:<3} {js.name:<26} {js.mode.name.lower():<8} "
+                f"{js.position_deg:8.2f}° {js.velocity_dps:8.1f}°/s {js.current_ma:7.1f} mA "
+                f"{js.temperature_c:5.1f} °C"
+            )
+        for mod in self.tactile.values():
+            channels = " ".join(f"{c:.0f}" for c in mod.channels_mn)
+            contact = ", ".join(f"{c:.1f}" for c in mod.contact_mm)
+            lines.append(
+                f"  {mod.name:<15} {mod.force_mn:8.0f} mN at ({contact}) mm; films {channels} mN"
+            )
+        for where, bits in self.faults.items():
+            lines.append(f"  fault {where}: {bits!r}")
+        return "\n".join(lines)
+
 
 # --------------------------------------------------------------------------- conversion
 

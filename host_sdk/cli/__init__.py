@@ -15,6 +15,7 @@ import importlib
 import logging
 import os
 import pkgutil
+import re
 import sys
 from collections.abc import Sequence
 
@@ -34,6 +35,16 @@ class CliError(Exception):
 
 USER_ERRORS: tuple[type[BaseException], ...] = (CliError, ValueError, OSError, TimeoutError)
 """Exceptions shown as one line rather than a traceback."""
+
+
+_REST_ROLE = re.compile(r":[a-z]+:`~?(?:[\w.]+\.)?([^`<]+?)`")
+_REST_LITERAL = re.compile(r"``(.+?)``", re.S)
+
+
+def plain_help(text: str) -> str:
+    """``text`` (a docstring) with its reST markup taken out, for ``--help``: ````x```` → x,
+    ``:class:`~pkg.mod.Name``` → Name."""
+    return _REST_LITERAL.sub(r"\1", _REST_ROLE.sub(r"\1", text))
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -11,11 +11,12 @@ import os
 import re
 import time
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
 from firmware_sim.assembly.hand import VirtualHand
-from host_sdk import Hand
+from host_sdk import FingerConfig, Hand
 from host_sdk.cli import main as cli_main
 from host_sdk.errors import (
     ConnectionFailed,
@@ -166,3 +167,19 @@ def test_a_lease_error_from_the_emulator_names_the_holder(sim: VirtualHand) -> N
     with sim.connect(client_name="grasp-bot@lab1"), pytest.raises(LeaseError) as info:
         Hand.connect(sim.url)
     assert info.value.holder == "grasp-bot@lab1"
+
+
+def test_a_fresh_board_diffed_against_its_own_baseline_is_empty(
+    sim: VirtualHand, tmp_path: Path
+) -> None:
+    with sim.connect() as hand:
+        fresh = hand.config_read("left")
+        assert fresh.diff(fresh) == []
+        fresh.save(tmp_path / "left.json")
+        hand.config_write("left", {"j0.current.max_current": 650})
+        (change,) = hand.config_read("left").diff(FingerConfig.load(tmp_path / "left.json"))
+        assert (change.name, change.value, change.factory) == ("j0.current.max_current", 650, 700)
+        assert str(change) == "j0.current.max_current: 650 mA (was 700)"
+        template = fresh.diff()  # documented: the board's factory calibration shows
+        assert {d.name for d in template} >= {"j0.position.offset", "j0.current.max_current"}
+        assert all(d.reference == "catalogue default" for d in template)

@@ -11,6 +11,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from host_sdk.cli import plain_help
+
 
 def _run(args: argparse.Namespace) -> int:
     from protocol.can.dbc import dbc_string
@@ -31,7 +33,7 @@ def add_subparser(subparsers: Any) -> None:
     parser = subparsers.add_parser(
         "dbc",
         help="write the internal CAN bus as a DBC file",
-        description=__doc__,
+        description=plain_help(__doc__ or ""),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument(
