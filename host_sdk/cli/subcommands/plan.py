@@ -27,9 +27,24 @@ def add_subparser(subparsers: Any) -> None:
         help="exact (default): wrench-space test and inscribed circle; reproduction: "
         "the chapter's test, reproducing its table",
     )
-    p.add_argument("--top", type=int, default=5, help="how many reachable plans to list (5)")
+    p.add_argument(
+        "--top",
+        type=int,
+        default=5,
+        help="how many reachable plans to list (5); a grasp mirrored or rotated on a symmetric "
+        "outline is listed once",
+    )
+    p.add_argument(
+        "--keep-symmetric",
+        action="store_true",
+        help="list mirrored and rotated copies of a grasp too",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--png", metavar="FILE", help="draw the top plans like seed figure 5.7")
+    p.add_argument(
+        "--png",
+        metavar="FILE",
+        help="draw the top plans like seed figure 5.7, each contact labelled with its finger",
+    )
     p.set_defaults(func=run)
 
 
@@ -40,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     if args.top < 0:
         raise CliError("--top must be ≥ 0")
     result = plan_grasps(parse_polygon(args.polygon), args.mu, args.points_per_edge, args.mode)
-    plans = result.plans(args.top, reachable_only=True)
+    plans = result.plans(args.top, reachable_only=True, distinct=not args.keep_symmetric)
     if args.png:
         from host_sdk.services.planning.plot import draw_plans
 

@@ -105,6 +105,15 @@ class GraspPlan:
         """Whether the hand can take this plan within its joint limits."""
         return self.joints is not None
 
+    def congruence_key(self) -> tuple[float, ...]:
+        """What a mirrored or rotated copy of this grasp shares with it: its scores and its
+        contact triangle's sides (sorted), rounded to 0.01 mm (mm²)."""
+        pts = self.contacts_mm
+        sides = sorted(
+            math.dist(pts[i], pts[j]) for i in range(len(pts)) for j in range(i + 1, len(pts))
+        )
+        return tuple(round(v, 2) for v in (self.r_n_mm, self.A_n_mm2, self.A_c_mm2, *sides))
+
     def region_mm(self) -> list[tuple[float, float]]:
         """The vertices of the region R (counter-clockwise, mm); empty when R is empty."""
         poly = geometry.region_polygon(np.array(self.contacts_mm), np.array(self.normals), self.mu)
@@ -303,9 +312,16 @@ class PlanningResult:
             tip_error_mm=tuple(float(e) for e in errors[j]) if reachable else None,
         )
 
-    def plans(self, top: int | None = None, *, reachable_only: bool = False) -> list[GraspPlan]:
-        """The best ``top`` plans (all when None), optionally only those the hand can take."""
+    def plans(
+        self, top: int | None = None, *, reachable_only: bool = False, distinct: bool = False
+    ) -> list[GraspPlan]:
+        """The best ``top`` plans (all when None), optionally only those the hand can take.
+
+        ``distinct``: list once plans that are the same grasp mirrored or rotated — on a
+        symmetric outline they score alike (:meth:`GraspPlan.congruence_key`).
+        """
         out: list[GraspPlan] = []
+        seen: set[tuple[float, ...]] = set()
         limit = len(self.order) if top is None else top
         for rank in range(len(self.order)):
             if len(out) >= limit:
@@ -314,7 +330,13 @@ class PlanningResult:
                 _, chosen, _ = self._joint_block(rank // _JOINT_BLOCK)
                 if chosen[rank % _JOINT_BLOCK] < 0:
                     continue
-            out.append(self.plan(rank))
+            plan = self.plan(rank)
+            if distinct:
+                key = plan.congruence_key()
+                if key in seen:
+                    continue
+                seen.add(key)
+            out.append(plan)
         return out
 
     @property
