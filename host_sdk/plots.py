@@ -2,6 +2,11 @@
 
 - :func:`plot_tactile`: every tactile channel (mN) over time (s), with vertical lines at the
   label's command steps: green position loop, yellow current loop, red lift (fig. 7.6/7.7).
+  Channels are named by finger, module and film (``left distal 2``: from the recording's
+  sidecar, else the 3F hand's column order for 16 columns), each in its own colour (the two
+  films of a module in a light and a dark shade of one hue), and the force axis is scaled to
+  the data; a dotted line marks a single film's 10 N range where the data reaches it (the
+  IMS-C10 saturates there, hand-spec §3).
 - :func:`plot_positions`: every joint position (°) over time, the same command lines (fig. 7.8).
 - :func:`plot_record`: both, for one attempt folder.
 
@@ -17,16 +22,26 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from host_sdk.dataset import GraspRecord, load_record
-from host_sdk.joints import THREE_FINGER
+from host_sdk.joints import THREE_FINGER, HandLayout
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["COMMAND_LINE_COLOURS", "plot_positions", "plot_record", "plot_tactile"]
+__all__ = [
+    "COMMAND_LINE_COLOURS",
+    "channel_colours",
+    "plot_positions",
+    "plot_record",
+    "plot_tactile",
+    "tactile_channel_names",
+]
 
 COMMAND_LINE_COLOURS = {"position loop": "green", "current loop": "gold", "lift": "red"}
 """The seed's colours for the three command lines (fig. 7.6: green, yellow, red)."""
+
+FILM_RANGE_MN = 10_000.0
+"""One film sensor's range, mN (I-MOTION IMS-C10: 10 N, hand-spec §3): its reading saturates."""
 
 FIGURE_SIZE_IN = (10.0, 5.0)
 PNG_DPI = 100
@@ -67,6 +82,55 @@ def _title(record: GraspRecord, what: str) -> str:
     return f"{what}: {where}{outcome}"
 
 
+def tactile_channel_names(record: GraspRecord, layout: HandLayout = THREE_FINGER) -> list[str]:
+    """A readable name per tactile column: ``left proximal 1`` … ``palm 4`` (films from 1).
+
+    From the recording's sidecar where it names the columns, else ``layout``'s column order
+    when the width matches (16 on the 3F hand), else ``channel N``.
+    """
+    width = record.tactile_mn.shape[1]
+    stored = record.tactile_columns
+    if stored is not None:
+        out = []
+        for name in stored:
+            module, _, film = name.rpartition(".")
+            if module and film.isdigit():
+                out.append(f"{module.replace('_', ' ')} {int(film) + 1}")
+            else:
+                out.append(name)
+        return out
+    if width == layout.tactile_channels:
+        names = [""] * width
+        for mod in layout.tactile_modules:
+            for i, col in enumerate(mod.columns):
+                names[col] = f"{mod.name.replace('_', ' ')} {i + 1}"
+        return names
+    return [f"channel {c}" for c in range(width)]
+
+
+def channel_colours(names: Sequence[str]) -> list[tuple[float, float, float, float]]:
+    """One colour per channel, none repeated: the films of one module share a hue (tab20's
+    dark and light shades), modules get different hues; beyond 20 channels, evenly spaced hues."""
+    from matplotlib import colormaps
+
+    if len(names) > 20:
+        hsv = colormaps["hsv"]
+        return [hsv(i / len(names)) for i in range(len(names))]
+    tab20 = colormaps["tab20"]
+    modules: dict[str, int] = {}
+    used: set[int] = set()
+    out = []
+    for name in names:
+        module = name.rsplit(" ", 1)[0]
+        pair = modules.setdefault(module, len(modules))
+        index = 2 * pair
+        while index in used:  # a third film of a module: the next free colour
+            index = next(i for i in range(20) if i not in used)
+        used.add(index)
+        out.append(tab20(index % 20))
+    return out
+
+
 def plot_tactile(
     record: GraspRecord,
     path: str | os.PathLike[str],
@@ -76,14 +140,34 @@ def plot_tactile(
 ) -> Path:
     """Tactile channels (mN) over time with the command times marked; writes a PNG.
 
-    ``channels``: column indices to draw (all by default); legend entries are "sensor N" as in
-    the seed's figures.
+    ``channels``: column indices to draw (all by default); legend entries name each channel's
+    finger, module and film (:func:`tactile_channel_names`), each in its own colour. The force
+    axis spans the data.
     """
+    import numpy as np
+
     fig, ax = _figure()
     t = record.times_s
-    cols = range(record.tactile_mn.shape[1]) if channels is None else channels
+    names = tactile_channel_names(record)
+    colours = channel_colours(names)
+    cols = list(range(record.tactile_mn.shape[1]) if channels is None else channels)
     for c in cols:
-        ax.plot(t, record.tactile_mn[:, c], linewidth=1.0, label=f"sensor {c}")
+        ax.plot(t, record.tactile_mn[:, c], linewidth=1.0, label=names[c], color=colours[c])
+    data = record.tactile_mn[:, cols] if cols else record.tactile_mn[:, :0]
+    finite = data[np.isfinite(data)]
+    if finite.size:
+        low, high = float(min(0.0, finite.min())), float(finite.max())
+        if high >= 0.98 * FILM_RANGE_MN:
+            ax.axhline(FILM_RANGE_MN, color="0.4", linestyle=":", linewidth=1.0)
+            ax.annotate(
+                "film range 10 N: saturated",
+                (float(t[0]) if len(t) else 0.0, FILM_RANGE_MN),
+                fontsize="x-small",
+                color="0.3",
+                va="bottom",
+            )
+        span = max(high - low, 1.0)
+        ax.set_ylim(low - 0.02 * span, high + 0.08 * span)
     _command_lines(ax, record)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("tactile force (mN)")
