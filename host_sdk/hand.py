@@ -139,10 +139,11 @@ DEFAULT_TOLERANCE_DEG = 0.1
 Hall-effect, 0.01° resolution, ±0.1° precision). A looser band returns before the joint is
 there (0.5° returned at 29.5° for a 30° target)."""
 
-MOVE_SETTLE_S = 0.5
+MOVE_SETTLE_S = 2.0
 """Time a position move needs beyond distance/speed, s: speeding up, slowing down and settling
-into ±0.1°. Assumption (not given): the emulator takes about 0.2 s for a 30° move at 70 °/s
-(in the band 0.6 s after the command, 0.43 s of it at full speed); 0.5 s leaves room."""
+into ±0.1°. Assumption (not given for the real hand), measured on the emulator: a 30° move at
+70 °/s is within 1° after about 0.5 s, and the last degree then settles with a time constant of
+about 0.6 s: within ±0.1° 0.6 s after the command moving up to 30°, 2.2 s moving down to 0°."""
 
 MOVE_TIMEOUT_MARGIN = 2.0
 """Factor on a move's expected time for its default timeout (a loaded host, a heavier finger)."""

@@ -8,16 +8,15 @@ one that drives joints in current mode does not leave its state to the next.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from tests.sdk.doc_snippets import snippets
 from tests.sdk.emulator import PacedHand
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "sdk.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", DOC.read_text(encoding="utf-8"), re.S)
+BLOCKS = [s.code for s in snippets("sdk.md", "python")]
 
 
 @pytest.fixture
