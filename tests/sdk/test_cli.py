@@ -83,7 +83,7 @@ def test_no_url_and_nothing_listening(capsys, monkeypatch) -> None:
 
 def test_another_client_in_control_needs_take_over(peer: FakeHandPeer, hand, capsys) -> None:
     code, _, err = _run(capsys, "--url", peer.url, "reset")
-    assert code == 1 and "another client controls the hand" in err
+    assert code == 1 and "'test' controls the hand" in err and "--take-over" in err
     assert _run(capsys, "--url", peer.url, "stop")[0] == 0  # e-stop works from anyone
     assert _run(capsys, "--url", peer.url, "reset", "--take-over")[0] == 0
 
