@@ -1149,14 +1149,16 @@ class Hand:
             expected = max(expected, far / speed)
         return (expected + MOVE_SETTLE_S) * MOVE_TIMEOUT_MARGIN + MOVE_LINK_S
 
-    def open(self, *, wait: bool = False, speed_dps: float | None = None) -> HandState | None:
+    def open(
+        self, *, wait: bool = False, speed_dps: float | None = None, timeout: float | None = None
+    ) -> HandState | None:
         """Open the hand: every present finger to the OPEN gesture, in position mode.
 
         The fingers bend back to -30° at the knuckle with the outer joints and the palm bases
         at 0° (:data:`host_sdk.vendor.GESTURES_3F` ``"OPEN"``, this SDK's choice of angles),
         so an object in the hand is let go of and the hand is ready to approach the next one.
         Unlike :meth:`release` (motors off, the joints stay where they are) the joints move and
-        are held there. ``wait``/``speed_dps`` as for :meth:`move`.
+        are held there. ``wait``/``speed_dps``/``timeout`` as for :meth:`move`.
 
         :raises MoveIncomplete: ``wait`` and a joint did not get there.
         """
@@ -1166,7 +1168,7 @@ class Hand:
         targets = {n: v for n, v in gesture("OPEN").positions_deg.items() if n in present}
         if not targets:
             raise FingerNotPresent("any", self.fingers_present)
-        return self.move(targets, wait=wait, speed_dps=speed_dps)
+        return self.move(targets, wait=wait, speed_dps=speed_dps, timeout=timeout)
 
     def set_current(self, targets_ma: Mapping[str, float]) -> None:
         """Current mode: drive the named joints at these currents (mA; joint 0 ≤ 700, joint 1

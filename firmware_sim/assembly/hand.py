@@ -390,7 +390,12 @@ class VirtualHand:
             raise HandStateError("give both can_interface and can_channel (or neither)")
         self.realtime = realtime
         self.seed = seed
-        self.clock: Clock = RealTimeClock(seed) if realtime else VirtualClock(seed)
+        # Which clock, kept by type: this module is interpreted (for help()), and isinstance()
+        # from interpreted code on the compiled clocks goes through ABCMeta, whose caches the
+        # compiled subclasses of the abstract Clock share (one answer for all of them).
+        self._realtime_clock: RealTimeClock | None = RealTimeClock(seed) if realtime else None
+        self._virtual_clock: VirtualClock | None = None if realtime else VirtualClock(seed)
+        self.clock: Clock = self._realtime_clock or self._virtual_clock  # type: ignore[assignment]
         self.medium: Any
         if can_interface is not None and can_channel is not None:
             self.medium = PythonCanWire(
@@ -460,8 +465,8 @@ class VirtualHand:
             self._clock_thread.start()
 
     def _run_clock(self) -> None:
-        clock = self.clock
-        assert isinstance(clock, RealTimeClock)
+        clock = self._realtime_clock
+        assert clock is not None
         self._clock_thread_id = threading.get_ident()
         try:
             clock.run_forever()
@@ -477,14 +482,15 @@ class VirtualHand:
         if self._background is not None:
             self._background.stop()
             self._background = None
-        if isinstance(self.clock, RealTimeClock) and self._clock_thread is not None:
-            self.clock.stop()
+        if self._realtime_clock is not None and self._clock_thread is not None:
+            self._realtime_clock.stop()
             self._clock_thread.join(timeout=5.0)
         for server in (self.tcp_server, self.pty_server):
             if server is not None:
                 server.close()
-        if self.realtime and isinstance(self.clock, RealTimeClock):
-            self.clock.run(0)  # deliver the sessions' on_close calls queued by the servers
+        if self._realtime_clock is not None:
+            # deliver the sessions' on_close calls queued by the servers
+            self._realtime_clock.run(0)
         self.faults._close()
         if self._started:
             self.main.power_off()
@@ -510,8 +516,8 @@ class VirtualHand:
 
     def lateness(self) -> LatenessSummary | None:
         """Tick lateness of a real-time hand (None in virtual time)."""
-        clock = self.clock
-        return clock.lateness.summary() if isinstance(clock, RealTimeClock) else None
+        clock = self._realtime_clock
+        return clock.lateness.summary() if clock is not None else None
 
     # ---- where a host connects ----
 
@@ -545,8 +551,8 @@ class VirtualHand:
 
         :raises HandStateError: on a real-time hand (its clock runs by itself).
         """
-        clock = self.clock
-        if not isinstance(clock, VirtualClock):
+        clock = self._virtual_clock
+        if clock is None:
             raise HandStateError("advance() is for virtual time; a real-time hand runs by itself")
         background = self._live_background()
         if background is not None and not background.on_clock_thread():
@@ -575,9 +581,9 @@ class VirtualHand:
             left = end_ns - clock.now_ns
             if left <= 0:
                 return False
-            if not isinstance(clock, VirtualClock):
+            if self._virtual_clock is None:
                 raise HandStateError("run_until() is for virtual time")
-            clock.advance_ns(min(step_ns, left))
+            self._virtual_clock.advance_ns(min(step_ns, left))
         return True
 
     def call(self, fn: Callable[[], T]) -> T:
@@ -585,17 +591,15 @@ class VirtualHand:
 
         :raises TimeoutError: when the real-time clock's thread does not run it in time.
         """
-        clock = self.clock
         background = self._live_background()
         if background is not None:
             return background.call(fn)
-        if not isinstance(clock, RealTimeClock) or not clock.running:
+        rt = self._realtime_clock
+        if rt is None or not rt.running:
             return fn()
         if threading.get_ident() == self._clock_thread_id:
             return fn()
-        return call_and_wait(
-            clock.call_soon_threadsafe, fn, CALL_TIMEOUT_S, "the hand's clock thread"
-        )
+        return call_and_wait(rt.call_soon_threadsafe, fn, CALL_TIMEOUT_S, "the hand's clock thread")
 
     # ---- a host client in the same process ----
 
@@ -613,10 +617,11 @@ class VirtualHand:
 
         :raises HandStateError: on a real-time hand (its clock already runs by itself).
         """
-        if not isinstance(self.clock, VirtualClock):
+        virtual = self._virtual_clock
+        if virtual is None:
             raise HandStateError("a real-time hand's clock already runs by itself")
         if self._background is None or not self._background.running:
-            self._background = BackgroundClock(self.clock.advance, lambda: self.clock.now).start()
+            self._background = BackgroundClock(virtual.advance, lambda: virtual.now).start()
         return self._background
 
     def connect(self, **kwargs: Any) -> Hand:

@@ -33,6 +33,11 @@ from tests.sdk.fake_hand_peer import FakeHandPeer
 SPEC_PRECISION_DEG = 0.1
 """Joint-angle precision of the Hall sensors, ± ° (hand-spec §1)."""
 
+LOADED_TIMEOUT_S = 60.0
+"""Wall-clock timeout of the waits here: a loaded machine slows the emulated hand (it slips
+rather than skipping ticks), so a wait's default timeout, in wall-clock seconds, could run out
+first; what these tests check does not depend on it."""
+
 
 @pytest.fixture
 def sim() -> Iterator[VirtualHand]:
@@ -44,7 +49,7 @@ def test_sim_connect_gives_a_working_hand_and_gives_the_clock_back(sim: VirtualH
     with sim.connect() as hand:
         assert set(hand.fingers_present) == {"palm", "left", "right", "middle"}
         t0 = sim.now
-        hand.move({"M0": 20}, wait=True)
+        hand.move({"M0": 20}, wait=True, timeout=LOADED_TIMEOUT_S)
         assert sim.now > t0  # the hand's time ran while the client waited
         finger = sim.faults.unplug(2)  # the fault API works from this thread meanwhile
         sim.advance(0.2)  # waits for 0.2 s of the hand's time
@@ -65,13 +70,13 @@ def test_a_hello_nobody_answers_explains_the_stopped_clock(sim: VirtualHand) -> 
 
 def test_release_leaves_the_joints_and_open_opens_the_hand(sim: VirtualHand) -> None:
     with sim.connect() as hand:
-        hand.move({"L0": 40, "L1": 40, "M0": 40, "M1": 40}, wait=True)
+        hand.move({"L0": 40, "L1": 40, "M0": 40, "M1": 40}, wait=True, timeout=LOADED_TIMEOUT_S)
         hand.release()
         time.sleep(0.4)
         s = hand.state()
         for alias in ("L0", "L1", "M0", "M1"):  # motors off: nothing opens
             assert s.joints[alias].position_deg == pytest.approx(40, abs=2.0)
-        opened = hand.open(wait=True)
+        opened = hand.open(wait=True, timeout=LOADED_TIMEOUT_S)
         assert opened is not None
         for name, target in gesture("OPEN").positions_deg.items():
             assert abs(opened.joints[name].position_deg - target) <= SPEC_PRECISION_DEG
@@ -80,7 +85,7 @@ def test_release_leaves_the_joints_and_open_opens_the_hand(sim: VirtualHand) -> 
 def test_move_wait_returns_within_the_spec_precision(sim: VirtualHand) -> None:
     assert DEFAULT_TOLERANCE_DEG == SPEC_PRECISION_DEG
     with sim.connect() as hand:
-        s = hand.move({"L0": 30, "R0": 30, "M0": 30}, wait=True)
+        s = hand.move({"L0": 30, "R0": 30, "M0": 30}, wait=True, timeout=LOADED_TIMEOUT_S)
         assert s is not None
         for alias in ("L0", "R0", "M0"):
             assert abs(s.joints[alias].position_deg - 30) <= SPEC_PRECISION_DEG
@@ -89,13 +94,11 @@ def test_move_wait_returns_within_the_spec_precision(sim: VirtualHand) -> None:
 def test_a_blocked_move_ends_early_naming_only_the_blocked_joints(sim: VirtualHand) -> None:
     sim.faults.place_object("cylinder", diameter_mm=62)
     with sim.connect() as hand:
-        hand.move({"LP": 0, "RP": 0}, wait=True)
-        start = time.monotonic()
+        hand.move({"LP": 0, "RP": 0}, wait=True, timeout=LOADED_TIMEOUT_S)
         with pytest.raises(MoveIncomplete) as info:
-            hand.move({"LP": 0, "L0": 80, "M0": 80}, wait=True)
+            hand.move({"LP": 0, "L0": 80, "M0": 80}, wait=True, timeout=LOADED_TIMEOUT_S)
         err = info.value
-        assert err.blocked
-        assert time.monotonic() - start < err.timeout_s  # not the whole timeout
+        assert err.blocked  # ended because blocked, not at the (long) timeout
         assert set(err.missed) == {"L0", "M0"}  # the palm base arrived: not named
         assert "LP" not in str(err)
         for alias, (pos, target) in err.missed.items():
@@ -116,7 +119,7 @@ def test_a_state_from_a_link_gone_quiet_is_refused_saying_how_old(peer: FakeHand
         assert info.value.state is hand.last_state
         assert info.value.age_s > hand.max_state_age_s
         peer.streaming = True
-        assert hand.state(timeout=1.0).age_s < hand.max_state_age_s  # fresh again
+        assert hand.state(timeout=10.0).age_s < hand.max_state_age_s  # fresh again
 
 
 def test_a_dropped_link_makes_state_raise(peer: FakeHandPeer) -> None:

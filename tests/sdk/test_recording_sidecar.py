@@ -23,16 +23,29 @@ from host_sdk.recorder import SessionRecorder
 CHEEZ = Path(__file__).parent / "data" / "eagle_shoal" / "Cheez" / "100_432" / "right" / "5"
 
 
+def _record_states(hand: Hand, rec: SessionRecorder, count: int) -> list[float]:
+    """Keep ``rec`` recording until it has ``count`` states; their arrival times, s."""
+    arrivals: list[float] = []
+    remove = hand.on_state(lambda s: arrivals.append(s.received_s))
+    try:
+        deadline = time.monotonic() + 30.0
+        while rec.samples < count and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        remove()
+    assert rec.samples >= count, f"only {rec.samples} states in 30 s"
+    return arrivals
+
+
 def test_a_60_hz_recording_comes_back_with_its_own_time_axis(hand: Hand, tmp_path: Path) -> None:
     with SessionRecorder(hand, step_s=1 / 60) as rec:
-        hand.state()
-        t0 = time.monotonic()
-        time.sleep(1.0)
-        span = time.monotonic() - t0
+        arrivals = _record_states(hand, rec, 60)
     folder = rec.save(tmp_path)
     record = load_record(folder)
     assert record.step_s == pytest.approx(1 / 60)
-    assert record.times_s[-1] == pytest.approx(span, abs=0.25)  # not 3.6× longer
+    # the recorded span (first to last state), not 3.6× longer as with a 0.06 s step
+    span = arrivals[-1] - arrivals[0]
+    assert record.times_s[-1] == pytest.approx(span, abs=2 / 60)
     info = json.loads((folder / SIDECAR_FILE).read_text())
     assert info["format"] == SIDECAR_FORMAT
     assert info["rate_hz"] == pytest.approx(60.0)
@@ -48,8 +61,7 @@ def test_a_60_hz_recording_comes_back_with_its_own_time_axis(hand: Hand, tmp_pat
 
 def test_a_step_that_disagrees_with_the_sidecar_is_an_error(hand: Hand, tmp_path: Path) -> None:
     with SessionRecorder(hand, step_s=1 / 60) as rec:
-        hand.state()
-        time.sleep(0.2)
+        _record_states(hand, rec, 5)
     folder = rec.save(tmp_path)
     with pytest.raises(DatasetError, match=r"recorded with a step of 0\.0166667 s \(60 Hz\)"):
         load_record(folder, step_s=DATASET_STEP_S)
