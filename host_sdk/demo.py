@@ -1,5 +1,6 @@
 """The scripted grasp of ``make demo``: open, pre-grasp in position mode, close in current mode,
-hold, release — printing live state all along (seed §7.2's grasp procedure, without the arm).
+hold, release (motors off), let go (open) — printing live state all along (seed §7.2's grasp
+procedure, without the arm).
 
 ``python -m host_sdk.demo --url tcp://127.0.0.1:2020`` (or ``dorahand --url URL demo``) runs it
 against any hand; ``make demo`` starts the emulator and points it there.
@@ -100,7 +101,10 @@ def scripted_grasp(
         enter("hold")
         time.sleep(hold_s)
         enter("release")
-        hand.release()
+        hand.release()  # motors off: the fingers stay on the object
+        time.sleep(0.5)
+        enter("let go")
+        hand.open(speed_dps=90)  # opening is what lets go of it
         time.sleep(0.5)
         final = hand.state()
         out(_line("done", final))

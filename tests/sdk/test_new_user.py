@@ -186,3 +186,29 @@ def test_a_fresh_board_diffed_against_its_own_baseline_is_empty(
         template = fresh.diff()  # documented: the board's factory calibration shows
         assert {d.name for d in template} >= {"j0.position.offset", "j0.current.max_current"}
         assert all(d.reference == "catalogue default" for d in template)
+
+
+# ---------------------------------------------------------------- smaller things
+
+
+def test_a_state_prints_as_one_short_line_and_dumps_in_full(hand: Hand) -> None:
+    state = hand.state()
+    line = repr(state)
+    assert "\n" not in line and len(line) < 200
+    assert line.startswith("<HandState 3F seq=") and "L0=" in line and "age=" in line
+    dump = state.dump()
+    for js in state.joints.values():
+        assert js.name in dump
+    for module in state.tactile:
+        assert module in dump
+
+
+def test_help_texts_have_no_rest_markup(capsys: pytest.CaptureFixture[str]) -> None:
+    for command in ("dbc", "release", "open", "record", "plan"):
+        with pytest.raises(SystemExit):
+            cli_main([command, "--help"])
+        out = capsys.readouterr().out
+        assert "``" not in out and ":class:" not in out and ":func:" not in out, command
+    with pytest.raises(SystemExit):
+        cli_main(["release", "--help"])
+    assert "stay where they are" in capsys.readouterr().out

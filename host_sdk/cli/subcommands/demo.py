@@ -13,9 +13,9 @@ def add_subparser(subparsers: Any) -> None:
     """Register ``demo``."""
     p = subparsers.add_parser(
         "demo",
-        help="a short scripted grasp: open, pre-grasp, close in current mode, hold, release",
+        help="a short scripted grasp: open, pre-grasp, close in current mode, hold, release, open",
         description="Open the hand, move to a pre-grasp pose in position mode, close in current "
-        "mode, hold, release — printing live state.",
+        "mode, hold, release (motors off), open again to let go — printing live state.",
     )
     p.add_argument("--hold", type=float, default=HOLD_S, help="hold time, s (default 1)")
     add_take_over(p)
