@@ -159,12 +159,13 @@ def plot_tactile(
         low, high = float(min(0.0, finite.min())), float(finite.max())
         if high >= 0.98 * FILM_RANGE_MN:
             ax.axhline(FILM_RANGE_MN, color="0.4", linestyle=":", linewidth=1.0)
-            ax.annotate(
-                "film range 10 N: saturated",
-                (float(t[0]) if len(t) else 0.0, FILM_RANGE_MN),
+            ax.annotate(  # at the right: the legend sits at the upper left
+                "one film's range, 10 N: readings saturate here",
+                (float(t[-1]) if len(t) else 0.0, FILM_RANGE_MN),
                 fontsize="x-small",
                 color="0.3",
                 va="bottom",
+                ha="right",
             )
         span = max(high - low, 1.0)
         ax.set_ylim(low - 0.02 * span, high + 0.08 * span)

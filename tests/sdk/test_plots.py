@@ -79,7 +79,7 @@ def test_the_force_axis_spans_the_data(monkeypatch: pytest.MonkeyPatch, tmp_path
     ax = _drawn_axes(monkeypatch, r, tmp_path)
     low, high = ax.get_ylim()
     assert high >= float(np.nanmax(r.tactile_mn)) > 10_000 and low <= 0
-    assert any("saturated" in t.get_text() for t in ax.texts)
+    assert any("saturate" in t.get_text() for t in ax.texts)
 
 
 def test_names_come_from_the_recording_s_sidecar() -> None:
