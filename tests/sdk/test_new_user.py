@@ -211,4 +211,4 @@ def test_help_texts_have_no_rest_markup(capsys: pytest.CaptureFixture[str]) -> N
         assert "``" not in out and ":class:" not in out and ":func:" not in out, command
     with pytest.raises(SystemExit):
         cli_main(["release", "--help"])
-    assert "stay where they are" in capsys.readouterr().out
+    assert "it does not open the hand" in " ".join(capsys.readouterr().out.split())
