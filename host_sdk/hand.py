@@ -710,9 +710,9 @@ class Hand:
                 detail = (
                     f"{got} bytes came back but no valid frame: is it a DoraHand?"
                     if got
-                    else "the hand answered nothing: if it is an in-process VirtualHand in "
-                    "virtual time, its clock is not running; connect with sim.connect(), "
-                    "which runs it (docs/tutorial.md)"
+                    else "the hand answered nothing: is it powered, and is this its port? If "
+                    "it is an in-process VirtualHand in virtual time, its clock is not running: "
+                    "connect with sim.connect(), which runs it (docs/tutorial.md)"
                 )
                 raise ConnectionFailed(
                     f"the hand at {self.url} did not answer the hello within {timeout:g} s "
