@@ -141,3 +141,15 @@ def test_a_session_s_opening_move_is_not_the_position_step(hand: Hand, tmp_path:
     assert r.info["marks"]["position"]["source"].startswith("auto")
     opening_s = t_pregrasp - t_start
     assert r.label.position_step * r.step_s >= opening_s - 0.05  # the pre-grasp, not step 0
+
+
+def test_the_cli_records_with_the_step_it_is_given(peer, tmp_path: Path, capsys) -> None:
+    from host_sdk.cli import main as cli_main
+
+    code = cli_main(
+        ["--url", peer.url, "record", str(tmp_path), "--seconds", "1", "--step", "0.02"]
+    )
+    assert code == 0, capsys.readouterr().err
+    info = json.loads((tmp_path / SIDECAR_FILE).read_text())
+    assert info["step_s"] == pytest.approx(0.02) and info["rate_hz"] == pytest.approx(50.0)
+    assert load_record(tmp_path).step_s == pytest.approx(0.02)
