@@ -225,3 +225,36 @@ def test_loopback_frame_arrives_after_its_duration(cnf: tuple[int, int, int], bi
     clock.advance(2e-9)
     assert spi.read1(Reg.CANINTF) & (Int.RX0 | Int.TX0) == Int.RX0 | Int.TX0
     assert decode_std(spi.read_rx(0)) == (0x123, bytes(range(8)))
+
+
+@pytest.mark.parametrize(
+    ("priorities", "order"),
+    [((0, 0, 0), (2, 1, 0)), ((3, 0, 1), (0, 2, 1)), ((1, 1, 2), (2, 1, 0))],
+)
+def test_one_rts_for_several_buffers_sends_by_txp_then_higher_buffer_in_loopback(
+    priorities: tuple[int, int, int], order: tuple[int, int, int]
+) -> None:
+    """DS §3.2: among the buffers one RTS instruction requests, the highest TXP goes first, on a
+    tie the higher buffer number (as in Normal mode), not the lowest buffer at once."""
+    b = Bench()
+    b.spi.write(RXB0CTRL, 0x60)  # receive anything
+    b.spi.write(RXB1CTRL, 0x60)
+    b.start()
+    for n, txp in enumerate(priorities):
+        b.spi.load_std(n, 0x100 + n, bytes([n]))
+        b.spi.write(0x30 + 0x10 * n, txp)  # TXBnCTRL.TXP
+    b.spi.rts(0b111)
+    seen = []
+    for _ in range(3):
+        before = b.spi.read1(Reg.CANINTF)
+        while b.spi.read1(Reg.CANINTF) == before:
+            b.clock.advance(1e-6)
+        flags = b.spi.read1(Reg.CANINTF)
+        sent = [n for n, bit in enumerate((Int.TX0, Int.TX1, Int.TX2)) if flags & bit]
+        new = [n for n in sent if n not in seen]
+        assert len(new) == 1
+        seen.append(new[0])
+        rx = 0 if flags & Int.RX0 else 1
+        assert decode_std(b.spi.read_rx(rx)) == (0x100 + new[0], bytes([new[0]]))
+        b.spi.write(Reg.CANINTF, flags & ~(Int.RX0 | Int.RX1))  # keep the TX flags, free the RX
+    assert tuple(seen) == order

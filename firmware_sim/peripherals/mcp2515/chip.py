@@ -661,21 +661,36 @@ class Mcp2515:
             self._abort_in_flight = True  # the frame on the wire finishes; a failure is not retried
 
     def _request_tx_mask(self, mask: int) -> None:
+        # Every buffer one RTS instruction names is requested before any starts, so the chip
+        # picks among all of them by TXP, then the higher buffer number (DS §3.2), in Loopback
+        # mode as in Normal mode.
         r = self._r
+        start = False
         for n in range(3):
             if mask & (1 << n):
                 addr = TX_BASES[n]
                 if not r[addr] & _TX_TXREQ:
                     r[addr] = (r[addr] & ~(_TX_ABTF | _TX_MLOA | _TX_TXERR)) | _TX_TXREQ
-                    self._tx_requested(n)
+                    start |= self._mark_requested(n)
+        if start:
+            self._start_tx()
 
     def _tx_requested(self, n: int) -> None:
+        if self._mark_requested(n):
+            self._start_tx()
+
+    def _mark_requested(self, n: int) -> bool:
+        """Set TXREQ of buffer ``n``; False when a held ABAT aborts it at once."""
         r = self._r
         addr = TX_BASES[n]
         r[addr] |= _TX_TXREQ
         if self.assumptions.abat_is_level_sensitive and r[_R_CANCTRL] & _CC_ABAT:
             r[addr] = r[addr] & ~_TX_TXREQ | _TX_ABTF
-            return
+            return False
+        return True
+
+    def _start_tx(self) -> None:
+        """Hand the pending request(s) to the bus, or start the next Loopback frame."""
         if self._mode is Mode.NORMAL:
             if self._link is not None:
                 self._link.request()
