@@ -12,18 +12,17 @@ import functools
 import math
 from dataclasses import dataclass, field
 
-from firmware_sim.plant.tactile import DISTAL_MODULE, PROXIMAL_MODULE
 from protocol.can import FaultFlag, NodeState
 from protocol.can import JointMode as CanMode
 from protocol.host import FaultBits, JointMode, messages
 from protocol.params import ConfigState
 
-_MODULE_STRUTS_MM = tuple(
-    (g.strut_positions_m[0] * 1e3, g.strut_positions_m[1] * 1e3)
-    for g in (PROXIMAL_MODULE, DISTAL_MODULE)
-)
-"""Strut positions of knuckle module 0 and 1 along the knuckle, mm from the module origin (the
-finger's geometry, as the main board's firmware is built with it)."""
+MODULE_STRUTS_MM: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 22.0), (0.0, 22.0))
+"""Strut positions of knuckle module 0 (proximal) and 1 (distal) along the knuckle, mm from the
+module origin: the finger's geometry as the main board's firmware is built with it (a build
+constant of the firmware, as on the real board; equal to the plant's
+:data:`firmware_sim.plant.tactile.PROXIMAL_MODULE` / ``DISTAL_MODULE``, checked by a test)."""
+
 
 _CAN_TO_HOST_MODE = {
     CanMode.POSITION: JointMode.POSITION,
@@ -74,7 +73,7 @@ def host_fault_bits(flags: int) -> FaultBits:
 
 def knuckle_contact(f0_mn: float, f1_mn: float, module: int) -> messages.KnuckleContact:
     """Eq. 3.3 on one knuckle module: F_c = ΣF_si, x_c = ΣF_si·x_si / F_c (0 mm with no force)."""
-    x0, x1 = _MODULE_STRUTS_MM[module]
+    x0, x1 = MODULE_STRUTS_MM[module]
     fc = f0_mn + f1_mn
     xc = (f0_mn * x0 + f1_mn * x1) / fc if fc > 0 else 0.0
     return messages.KnuckleContact.trusted(min(fc, 65535.0), round(xc, 2))  # in range: eq. 3.3

@@ -50,12 +50,17 @@ from firmware_sim.firmware.pico.tuning import (
     PALM_SPEED_LIMIT_RAD_S,
     palm_factory_cascade,
 )
-from firmware_sim.plant.hall import COUNTS_PER_TURN, RAD_PER_COUNT
 from firmware_sim.runtime import Clock
 from protocol.host.enums import FaultBits
 from protocol.spi import PicoState
 
 log = logging.getLogger(__name__)
+
+COUNTS_PER_TURN = 36_000
+"""Counts per turn of the palm joints' magnetic angle encoders, as the pico firmware is built
+with them (a build constant of the firmware; equal to the plant's
+:data:`firmware_sim.plant.hall.COUNTS_PER_TURN`, checked by a test)."""
+RAD_PER_COUNT = 2.0 * math.pi / COUNTS_PER_TURN
 
 FIRMWARE_VERSION = "pico-sim 0.1.0"
 BOOT_TIME_S = 0.020
