@@ -55,12 +55,20 @@ def _line(phase: str, s: HandState) -> str:
     return f"[{phase:<9}] seq {s.seq:>6}  {pos}  |F| {force:7.0f} mN  {currents}"
 
 
+def print_line(line: str) -> None:
+    """Print one line with its newline in a single write: the state lines come from the SDK's
+    dispatch thread while other threads print too, and ``print`` writes the text and the newline
+    separately (two lines could end up on one)."""
+    sys.stdout.write(line + "\n")
+    sys.stdout.flush()
+
+
 def scripted_grasp(
     hand: Hand,
     *,
     currents_ma: tuple[float, float] = GRASP_CURRENTS_MA,
     hold_s: float = HOLD_S,
-    out: Callable[[str], None] = print,
+    out: Callable[[str], None] = print_line,
 ) -> DemoResult:
     """Run the grasp on a connected hand (holding the lease), printing live state lines."""
     phase = ["start"]

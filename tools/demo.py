@@ -20,6 +20,8 @@ import threading
 import time
 from collections.abc import Sequence
 
+from host_sdk.demo import print_line
+
 log = logging.getLogger("tools.demo")
 
 READY_TIMEOUT_S = 60.0
@@ -60,10 +62,10 @@ def start_emulator(
                 if match:
                     found.append(match.group(0))
                     if echo:
-                        print(line, flush=True)
+                        print_line(line)
                     ready.set()
             elif echo:
-                print(f"[sim] {line}", flush=True)
+                print_line(f"[sim] {line}")
         ready.set()
 
     threading.Thread(target=pump, name="sim-output", daemon=True).start()
