@@ -60,6 +60,9 @@ NOT_COMPILED = frozenset(
         # for its --help)
         "firmware_sim.sim_cli",
         "firmware_sim.bus.echo_node",
+        # the control channel and its client: sockets and JSON, off the simulation's hot path
+        "firmware_sim.sim_control",
+        "firmware_sim.sim_remote",
     }
 )
 """Modules left interpreted; package ``__init__`` files are never compiled either (the guard must

@@ -37,6 +37,7 @@ from firmware_sim.hostlink import DEFAULT_PORT, is_loopback, parse_host_port
 
 if TYPE_CHECKING:
     from firmware_sim.assembly.hand import VirtualHand
+    from firmware_sim.runtime.lateness import LatenessSummary
 
 log = logging.getLogger("dorahand-sim")
 
@@ -49,6 +50,14 @@ expiry the line is printed anyway, after a warning naming each slot that is not 
 
 READY_POLL_S = 0.01
 """Polling period of the readiness check, s."""
+
+DEFAULT_RT_PRIORITY = 10
+"""The clock thread's ``SCHED_FIFO`` priority by default: above every normal process, so a busy
+machine cannot delay the boards' 1 kHz ticks (a real board has its own CPU), far below the
+kernel's own real-time threads. An assumption; without ``CAP_SYS_NICE`` it runs normally."""
+
+TIMING_LOG_PERIOD_S = 5.0
+"""How often ``-v`` logs the real-time counters, s (a missed tick is warned about at once)."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -134,7 +143,37 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KIND:DIAMETER_MM",
         help="hold an object between the fingers, e.g. cylinder:62 (hand.faults.place_object)",
     )
-    p.add_argument("-v", "--verbose", action="count", default=0, help="more log output")
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=DEFAULT_RT_PRIORITY,
+        metavar="N",
+        help="SCHED_FIFO priority of the simulation's clock thread, 1-99, where the process may "
+        f"have it (default {DEFAULT_RT_PRIORITY}; 0: normal scheduling)",
+    )
+    p.add_argument(
+        "--spin-us",
+        type=float,
+        default=None,
+        metavar="US",
+        help="busy-wait before each 1 ms tick, µs (default 50; more: lower lateness on an idle "
+        "machine for more CPU)",
+    )
+    p.add_argument(
+        "--control",
+        default=None,
+        metavar="HOST:PORT",
+        help="serve the fault-injection API as JSON lines on this loopback address (port 0: a "
+        "free one; the ready line names it; firmware_sim.sim_control)",
+    )
+    p.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="more log output (-v: also the real-time counters every "
+        f"{TIMING_LOG_PERIOD_S:g} s: ticks, late, missed, slipped time, lateness p99)",
+    )
     return p
 
 
@@ -227,6 +266,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("with --no-pty and --no-tcp a host could not connect; serve at least one")
     if (args.interface is None) != (args.channel is None):
         parser.error("--interface and --channel go together")
+    if args.spin_us is not None and not 0 <= args.spin_us <= 1000:
+        parser.error("--spin-us is 0…1000")
+    if not 0 <= args.rt_priority <= 99:
+        parser.error("--rt-priority is 0 (normal scheduling) or 1-99")
 
     from firmware_sim.assembly.hand import VirtualHand
 
@@ -241,6 +284,8 @@ def main(argv: list[str] | None = None) -> int:
             can_log=args.can_log,
             can_interface=args.interface,
             can_channel=args.channel,
+            rt_priority=args.rt_priority or None,
+            spin_s=None if args.spin_us is None else args.spin_us * 1e-6,
         )
     except OSError as exc:
         print(f"dorahand-sim: cannot start: {exc}", file=sys.stderr)
@@ -274,24 +319,85 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
             flush=True,
         )
+    control = None
+    if args.control is not None:
+        from firmware_sim.sim_control import ControlServer
+
+        try:
+            control = ControlServer(hand, args.control)
+        except (ValueError, OSError) as exc:
+            hand.stop()
+            print(f"dorahand-sim: --control: {exc}", file=sys.stderr)
+            return 2
+        control.start()
+    log.info("clock thread: %s", getattr(hand.clock, "scheduling", "virtual time"))
     urls = " ".join(hand.urls.values())
     extra = ""
     if hand.pty_server is not None and args.pty_link:
         extra = f" (pty {hand.pty_server.slave_path})"
+    if control is not None:
+        extra += f" control {control.address}"
     print(
         f"dorahand-sim ready: {config.variant.upper()} hand, {urls}{extra} (pid {os.getpid()})",
         flush=True,
     )
+    watch = TimingWatch(hand)
     try:
         while not stop.wait(0.2):
             if hand.clock_error is not None:
                 print(f"dorahand-sim: the simulation stopped: {hand.clock_error}", file=sys.stderr)
                 return 1
+            watch.poll()
     finally:
+        if control is not None:
+            control.close()
         hand.stop()
     late = hand.lateness()
-    log.info("shut down; tick lateness p99 %.3f ms", late.p99 * 1e3 if late else 0.0)
+    if late is not None:
+        log.info("shut down; %s", describe_timing(late))
     return 0
+
+
+def describe_timing(s: LatenessSummary) -> str:
+    """The real-time counters in one phrase."""
+    return (
+        f"{s.count} ticks, {s.late_ticks} late, {s.missed_ticks} missed, "
+        f"{s.slipped_s * 1e3:.1f} ms slipped; lateness p99 {s.p99 * 1e3:.3f} ms, "
+        f"max {s.max * 1e3:.3f} ms"
+    )
+
+
+class TimingWatch:
+    """Logs the real-time counters every :data:`TIMING_LOG_PERIOD_S` (INFO, shown with ``-v``)
+    and warns as soon as the emulator missed ticks or slipped behind the wall clock."""
+
+    def __init__(self, hand: VirtualHand) -> None:
+        self.hand = hand
+        self._missed = 0
+        self._slipped = 0.0
+        self._next = time.monotonic() + TIMING_LOG_PERIOD_S
+
+    def poll(self) -> None:
+        stats = getattr(self.hand.clock, "lateness", None)
+        if stats is None:
+            return
+        missed, slipped = stats.missed_ticks, stats.slipped_ns / 1e9  # cheap: no percentiles
+        if missed > self._missed or slipped > self._slipped:
+            log.warning(
+                "real time not kept: %d more task ticks missed, %.1f ms more slipped "
+                "(%d ticks, %d late, %d missed, %.1f ms slipped in all)",
+                missed - self._missed,
+                (slipped - self._slipped) * 1e3,
+                stats.count,
+                stats.late_ticks,
+                missed,
+                slipped * 1e3,
+            )
+            self._missed, self._slipped = missed, slipped
+        now = time.monotonic()
+        if now >= self._next and log.isEnabledFor(logging.INFO):
+            self._next = now + TIMING_LOG_PERIOD_S
+            log.info("real time: %s", describe_timing(stats.summary()))
 
 
 if __name__ == "__main__":  # pragma: no cover

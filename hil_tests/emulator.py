@@ -1,11 +1,17 @@
 """The emulated hand the plugin starts when no ``--hand-url`` is given.
 
-An in-process :class:`firmware_sim.assembly.hand.VirtualHand` in real time, served over TCP on
-127.0.0.1 (a free port) and over a pty, so the tests reach it through :mod:`host_sdk` exactly as
-they reach a real hand. The plugin starts one per test process (session scope: the hand boots
-once) and brings it back to its power-up state after every test that injected faults
-(:meth:`EmulatedHand.restore`). Only the public API of the emulator is used: the
-:class:`~firmware_sim.faults.FaultInjector` (``hand.faults``) and ``VirtualHand``'s own methods.
+By default a ``dorahand-sim`` child process in real time
+(:class:`firmware_sim.sim_remote.RemoteHand`), served over TCP on 127.0.0.1 (a free port) and
+over a pty, so the tests reach it through
+:mod:`host_sdk` exactly as they reach a real hand, and nothing in the test process (pytest, the
+SDK's threads) can take the emulator's 1 kHz; its fault-injection API comes over the child's
+loopback control channel (:mod:`firmware_sim.sim_control`) behind proxies with the in-process
+API. ``EmulatedHand.start(..., process=False)`` runs an in-process real-time
+:class:`firmware_sim.assembly.hand.VirtualHand` instead (what ``tools.soak`` may use). The
+plugin starts one per test process (session scope: the hand boots once) and brings it back to
+its power-up state after every test that injected faults (:meth:`EmulatedHand.restore`). Only
+the public API of the emulator is used: the fault injector (``hand.faults``) and the hand's own
+methods.
 """
 
 from __future__ import annotations
@@ -42,22 +48,36 @@ class EmulatorNotReady(RuntimeError):
 class EmulatedHand:
     """A running emulated hand and the helpers the HIL fixtures need.
 
-    :param hand: a started real-time :class:`VirtualHand`.
+    :param hand: a started real-time :class:`VirtualHand` or a
+        :class:`~firmware_sim.sim_remote.RemoteHand` (the same methods, in another process).
     """
 
-    def __init__(self, hand: VirtualHand) -> None:
+    def __init__(self, hand: Any) -> None:
         self.hand = hand
         self.variant = hand.config.variant
         self.plugged = tuple(hand.config.plugged_slots)
         self.restores = 0
+        self.started_timing: dict[str, float] = {}
+        """The real-time counters once the hand was ready (a test's window starts there at the
+        latest, so the boot's own late ticks are no test's)."""
 
     @classmethod
-    def start(cls, variant: str = "3f", *, seed: int = 0, pty: bool = True) -> EmulatedHand:
-        """Start a real-time hand of ``variant`` and wait until every finger is operational."""
-        hand = VirtualHand.start(variant, realtime=True, seed=seed, tcp="127.0.0.1:0", pty=pty)
+    def start(
+        cls, variant: str = "3f", *, seed: int = 0, pty: bool = True, process: bool = True
+    ) -> EmulatedHand:
+        """Start a real-time hand of ``variant`` (a ``dorahand-sim`` child process, or with
+        ``process=False`` in this process) and wait until every finger is operational."""
+        hand: Any
+        if process:
+            from firmware_sim.sim_remote import RemoteHand
+
+            hand = RemoteHand.spawn(variant, seed=seed, pty=pty)
+        else:
+            hand = VirtualHand.start(variant, realtime=True, seed=seed, tcp="127.0.0.1:0", pty=pty)
         emu = cls(hand)
         try:
             emu.ensure_ready()
+            emu.started_timing = emu.timing(window=True)
         except BaseException:
             hand.stop()
             raise
@@ -92,6 +112,8 @@ class EmulatedHand:
 
     def sessions(self) -> list[Any]:
         """The main board's host sessions (their decoders count what each host sent)."""
+        if not self.in_process:
+            return list(self.hand.sessions())
         return self.call(lambda: list(self.hand.firmware.sessions))
 
     # ---- state ----
@@ -114,7 +136,32 @@ class EmulatedHand:
                 raise EmulatorNotReady(f"fingers not operational after {timeout_s:g} s: {states}")
             time.sleep(0.02)
 
+    @property
+    def in_process(self) -> bool:
+        """True for an in-process :class:`VirtualHand` (False: a child process)."""
+        return isinstance(self.hand, VirtualHand)
+
+    def timing(self, window: bool = False) -> dict[str, float]:
+        """The emulator's real-time counters (``count``, ``late_ticks``, ``missed_ticks``,
+        ``slipped_ms``, ``max_ms``; with ``window``, ``window_max_ms``: the largest
+        lateness since the previous windowed call)."""
+        if not self.in_process:
+            return dict(self.hand.timing(window))
+        stats = self.hand.clock.lateness
+        out = {
+            "count": stats.count,
+            "late_ticks": stats.late_ticks,
+            "missed_ticks": stats.missed_ticks,
+            "slipped_ms": stats.slipped_ns / 1e6,
+            "max_ms": stats.max * 1e3,
+        }
+        if window:
+            out["window_max_ms"] = self.call(stats.take_window_max) * 1e3
+        return out
+
     def _slot_text(self, slot: int) -> str:
+        if not self.in_process:
+            return str(self.hand.slot_state(slot).name)
         machine = self.hand.hotswap.machines[slot]
         reason = getattr(machine, "fault", None)
         return machine.state.name + (f" ({reason.value})" if reason is not None else "")

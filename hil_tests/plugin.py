@@ -11,6 +11,11 @@ Options (group ``dorahand``)::
     --hand-variant V     the emulated hand's variant (3f, 2f); default 3f. Ignored with --hand-url
                          (the hand says what it is).
     --hil-summary FILE   also write the run's human summary to FILE.
+    --hil-emulator K     ``process`` (default): the emulated hand is a ``dorahand-sim`` child
+                         process, its fault API reached over its loopback control channel;
+                         ``inprocess``: a real-time VirtualHand in the test process.
+    --hil-lag-limit-ms M a test fails when its emulator fell more than M ms behind real time
+                         (default 1: one missed 1 kHz tick).
 
 Fixtures:
 
@@ -26,6 +31,11 @@ Fixtures:
   into the JUnit XML as a test property and into the summary at the end of the run;
 * ``emulated_hand`` — the running :class:`hil_tests.emulator.EmulatedHand` (skips against an
   external hand), for tests that look inside it (error counters, sessions).
+
+Real time that says when it is not: every test that uses the emulator fails, after it ran, with
+"emulator fell N ms behind real time" when the emulator's ticks started more than
+``--hil-lag-limit-ms`` late (or it slipped) during the test; its JUnit properties say how many
+task ticks were late and missed.
 
 Under pytest-xdist the plugin runs every test that uses its emulator on one worker (it turns
 ``--dist load`` into ``loadgroup``, the same for all other tests): one real-time emulator at a time.
@@ -55,6 +65,10 @@ URL_ENV = "DORAHAND_HAND_URL"
 """Environment variable read when ``--hand-url`` is not given."""
 
 DEFAULT_VARIANT = "3f"
+EMULATOR_KINDS = ("process", "inprocess")
+DEFAULT_LAG_LIMIT_MS = 1.0
+"""A test fails when its emulator fell further behind real time than this, ms (one period of the
+boards' 1 kHz: a missed tick)."""
 METRIC_PREFIX = "hil:"
 """Prefix of the JUnit properties this plugin records (``hil:<metric name>``)."""
 
@@ -90,6 +104,8 @@ class HilRun:
     url: str | None
     variant: str
     summary_path: Path | None
+    emulator_kind: str = "process"
+    lag_limit_ms: float = DEFAULT_LAG_LIMIT_MS
     emulator: EmulatedHand | None = None
     emulator_error: BaseException | None = None
     metrics: list[Metric] = field(default_factory=list)
@@ -107,7 +123,8 @@ class HilRun:
         if self.url is not None:
             return f"external hand at {self.url}"
         where = f" at {self.emulator.url}" if self.emulator is not None else ""
-        return f"emulated {self.variant.upper()} hand (VirtualHand, real time){where}"
+        kind = "dorahand-sim process" if self.emulator_kind == "process" else "VirtualHand"
+        return f"emulated {self.variant.upper()} hand ({kind}, real time){where}"
 
 
 RUN_KEY = pytest.StashKey[HilRun]()
@@ -132,6 +149,21 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         help="variant of the emulated hand (default 3f; ignored with --hand-url)",
     )
     group.addoption(
+        "--hil-emulator",
+        default="process",
+        choices=EMULATOR_KINDS,
+        help="the emulated hand: a dorahand-sim child process (default) or an in-process "
+        "VirtualHand",
+    )
+    group.addoption(
+        "--hil-lag-limit-ms",
+        type=float,
+        default=DEFAULT_LAG_LIMIT_MS,
+        metavar="MS",
+        help="fail a test whose emulator fell more than MS behind real time (default 1: one "
+        "missed 1 kHz tick)",
+    )
+    group.addoption(
         "--hil-summary",
         default=None,
         metavar="FILE",
@@ -148,6 +180,8 @@ def pytest_configure(config: pytest.Config) -> None:
         url=url,
         variant=config.getoption("hand_variant") or DEFAULT_VARIANT,
         summary_path=Path(summary) if summary else None,
+        emulator_kind=config.getoption("hil_emulator") or "process",
+        lag_limit_ms=float(config.getoption("hil_lag_limit_ms") or DEFAULT_LAG_LIMIT_MS),
     )
     config.stash[RUN_KEY] = run
     config.pluginmanager.register(HilReporter(run), "dorahand-hil-reporter")
@@ -221,7 +255,7 @@ def _emulator(run: HilRun) -> EmulatedHand:
         from hil_tests.emulator import EmulatedHand
 
         try:
-            run.emulator = EmulatedHand.start(run.variant)
+            run.emulator = EmulatedHand.start(run.variant, process=run.emulator_kind == "process")
         except Exception as exc:
             run.emulator_error = exc
             raise
@@ -282,32 +316,58 @@ def hand(request: pytest.FixtureRequest, hand_url: str) -> Iterator[Hand]:
     if not run.external:
         _emulator(run).ensure_ready()
     name = f"hil:{request.node.name}".encode()[:32].decode("utf-8", "ignore")
-    emu = run.emulator
-    before = emu.hand.lateness() if emu is not None else None
     h = Hand.connect(hand_url, control="take_over", client_name=name, timeout=3.0)
     try:
         if h.report_rate() != 60:
             h.set_report_rate(60)
         yield h
     finally:
-        after = emu.hand.lateness() if emu is not None else None
-        if before is not None and after is not None and after.count > before.count:
-            ticks = after.count - before.count
-            missed = after.missed_ticks - before.missed_ticks
-            request.node.user_properties.append(
-                (
-                    f"{METRIC_PREFIX}emulator ticks missed",
-                    json.dumps(
-                        {"value": f"{missed / (ticks + missed):.1%}", "unit": "", "limit": ""}
-                    ),
-                )
-            )
         try:
             if h.connected and h.lease.held:
                 h.stop()
         except DoraHandError:
             pass
         h.close()
+
+
+@pytest.fixture(autouse=True)
+def _emulator_real_time(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Fail a test during which the plugin's emulator fell behind real time (see the module doc);
+    record its late and missed task ticks as JUnit properties."""
+    run = request.config.stash.get(RUN_KEY, None)
+    if run is None or run.external or not _uses_plugin_fixtures(request.node):
+        yield
+        return
+    emu = run.emulator
+    before = emu.timing(window=True) if emu is not None else None
+    yield
+    emu = run.emulator
+    if emu is None or emu.hand.clock_error is not None:
+        return
+    if before is None:
+        before = emu.started_timing
+    after = emu.timing(window=True)
+    missed = int(after["missed_ticks"] - before["missed_ticks"])
+    late = int(after["late_ticks"] - before["late_ticks"])
+    slipped = after["slipped_ms"] - before["slipped_ms"]
+    behind = after["window_max_ms"] + slipped
+    node = request.node
+    for name, value in (
+        ("emulator ticks late", late),
+        ("emulator ticks missed", missed),
+        ("emulator lag max", f"{behind:.2f}"),
+    ):
+        unit = "ms" if name.endswith("max") else ""
+        node.user_properties.append(
+            (f"{METRIC_PREFIX}{name}", json.dumps({"value": str(value), "unit": unit, "limit": ""}))
+        )
+    if behind > run.lag_limit_ms:
+        pytest.fail(
+            f"emulator fell {behind:.1f} ms behind real time during this test "
+            f"({missed} task ticks missed, {late} late, {slipped:.1f} ms slipped; limit "
+            f"{run.lag_limit_ms:g} ms): its timing figures are not trustworthy",
+            pytrace=False,
+        )
 
 
 @pytest.fixture

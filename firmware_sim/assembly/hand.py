@@ -361,6 +361,10 @@ class VirtualHand:
     :param can_interface: put the boards on this python-can interface instead of the in-process
         modelled bus (e.g. ``"socketcan"``); needs ``can_channel``.
     :param can_channel: the python-can channel (e.g. ``"vcan0"``).
+    :param rt_priority: real time only: the ``SCHED_FIFO`` priority the clock thread asks for
+        (:class:`~firmware_sim.runtime.RealTimeClock`); None: normal scheduling.
+    :param spin_s: real time only: the clock's busy-wait before each deadline, s (None: the
+        clock's default, :data:`~firmware_sim.runtime.realtime.DEFAULT_SPIN_S`).
     """
 
     def __init__(
@@ -375,13 +379,21 @@ class VirtualHand:
         can_log: str | Path | None = None,
         can_interface: str | None = None,
         can_channel: str | None = None,
+        rt_priority: int | None = None,
+        spin_s: float | None = None,
     ) -> None:
         self.config = as_config(config)
         if (can_interface is None) != (can_channel is None):
             raise HandStateError("give both can_interface and can_channel (or neither)")
         self.realtime = realtime
         self.seed = seed
-        self.clock: Clock = RealTimeClock(seed) if realtime else VirtualClock(seed)
+        self.clock: Clock
+        if realtime:
+            self.clock = RealTimeClock(seed, priority=rt_priority)
+            if spin_s is not None:
+                self.clock.set_spin(spin_s)
+        else:
+            self.clock = VirtualClock(seed)
         self.medium: Any
         if can_interface is not None and can_channel is not None:
             self.medium = PythonCanWire(

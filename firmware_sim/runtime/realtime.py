@@ -21,14 +21,19 @@ from firmware_sim.runtime.clock import Callback, Clock, Task, seconds_to_ns
 from firmware_sim.runtime.lateness import LatenessStats
 from firmware_sim.runtime.virtual import ClockReentryError
 
-DEFAULT_SPIN_S = 0.0002
-"""Busy-wait for the last 0.2 ms before each deadline (see :class:`RealTimeClock`).
+DEFAULT_SPIN_S = 0.00005
+"""Busy-wait for the last 0.05 ms before each deadline (see :class:`RealTimeClock`).
 
-Measured on the project's 2-vCPU machine for a 1 kHz task: a plain timed wait (``Condition.wait`` /
-``time.sleep``) starts ticks about 0.1 ms late at the median and 0.2–0.5 ms at p99; sleeping until
-0.2 ms before the deadline and spinning the rest brings p99 to about 0.05 ms at the cost of about
-20 % of one core. An assumption tuned for this machine; pass ``spin_s=0`` to never spin.
+The clock thread sets its timer slack to :data:`TIMER_SLACK_NS` (Linux ``PR_SET_TIMERSLACK``), so
+a timed wait wakes within some tens of µs of its time instead of the default 50 µs slack plus
+the scheduler's; the short spin covers the rest. Measured on the project's 2-vCPU machine for a
+1 kHz task: the old 0.2 ms spin with the default slack took about 12–20 % of a core for the
+spinning alone; 0.05 ms with a 1 µs slack about 5 %, with the same median lateness (a few µs).
+An assumption tuned for this machine; pass ``spin_s=0`` to never spin.
 """
+
+TIMER_SLACK_NS = 1000
+"""The clock thread's timer slack, ns (Linux; elsewhere the platform's own)."""
 
 
 DEFAULT_MAX_LAG_S = 0.05
@@ -48,6 +53,10 @@ class RealTimeClock(Clock):
         (seconds; see :data:`DEFAULT_SPIN_S`).
     :param max_lag_s: how far the simulation may fall behind the wall clock before it slips
         (seconds; see :data:`DEFAULT_MAX_LAG_S`).
+    :param priority: ask for this ``SCHED_FIFO`` priority (1–99) for the thread that runs the
+        clock, so other processes on a busy machine cannot delay its ticks (a real board has its
+        own CPU); needs ``CAP_SYS_NICE`` (else it runs at normal priority, said in
+        :attr:`scheduling`). None: normal scheduling.
 
     Time runs only while :meth:`run` (or :meth:`run_forever`) executes on some thread, and it is
     measured with :func:`time.perf_counter_ns`: between runs the clock stands still, so a setup
@@ -65,9 +74,19 @@ class RealTimeClock(Clock):
     """
 
     def __init__(
-        self, seed: int = 0, *, spin_s: float = DEFAULT_SPIN_S, max_lag_s: float = DEFAULT_MAX_LAG_S
+        self,
+        seed: int = 0,
+        *,
+        spin_s: float = DEFAULT_SPIN_S,
+        max_lag_s: float = DEFAULT_MAX_LAG_S,
+        priority: int | None = None,
     ) -> None:
         super().__init__(seed)
+        self.priority = priority
+        """Real-time (``SCHED_FIFO``) priority the thread running the clock asks for, or None."""
+        self.scheduling = "normal"
+        """How the clock's thread is scheduled, in words (set when :meth:`run` starts)."""
+        self._tuned_threads: set[int] = set()
         if spin_s < 0:
             raise ValueError(f"spin_s must not be negative, got {spin_s}")
         if max_lag_s <= 0:
@@ -83,6 +102,12 @@ class RealTimeClock(Clock):
         self._running = False
         self._offset_ns = 0
         self.lateness = LatenessStats()
+
+    def set_spin(self, spin_s: float) -> None:
+        """Change the busy-wait before each deadline (s; see :data:`DEFAULT_SPIN_S`)."""
+        if spin_s < 0:
+            raise ValueError(f"spin_s must not be negative, got {spin_s}")
+        self._spin_ns = seconds_to_ns(spin_s)
 
     @property
     def now_ns(self) -> int:
@@ -157,6 +182,10 @@ class RealTimeClock(Clock):
                 raise ClockReentryError("RealTimeClock.run called while it is already running")
             self._offset_ns = time.perf_counter_ns() - self._sim_ns
             self._running = True
+        tid = threading.get_ident()
+        if tid not in self._tuned_threads:
+            self._tuned_threads.add(tid)
+            self.scheduling = tune_thread(self.priority)
         end_ns = None if duration_s is None else self._sim_ns + seconds_to_ns(duration_s)
         try:
             self._loop(end_ns)
@@ -237,3 +266,37 @@ class RealTimeClock(Clock):
                 with self._lock:
                     self._dirty = False
                 return
+
+
+def tune_thread(priority: int | None) -> str:
+    """Prepare the calling thread to run a real-time clock: a 1 µs timer slack (Linux) and, with
+    ``priority``, ``SCHED_FIFO`` at that priority where the process may have it.
+
+    :returns: how the thread is now scheduled, in words (for logs and the control channel).
+    """
+    import logging
+    import os
+    import sys
+
+    log = logging.getLogger(__name__)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(29, TIMER_SLACK_NS, 0, 0, 0)  # PR_SET_TIMERSLACK
+        except (OSError, AttributeError):
+            log.debug("timer slack left at the default")
+    if priority is None:
+        return "normal"
+    setter = getattr(os, "sched_setscheduler", None)
+    if setter is None:
+        return "normal (no SCHED_FIFO on this platform)"
+    try:
+        # reset on fork: threads this one starts (a re-opened pty server) run normally
+        policy = os.SCHED_FIFO | getattr(os, "SCHED_RESET_ON_FORK", 0)
+        setter(0, policy, os.sched_param(priority))
+    except (OSError, ValueError) as exc:
+        log.info("real-time priority %d refused (%s): normal scheduling", priority, exc)
+        return f"normal (SCHED_FIFO {priority} refused: {exc})"
+    return f"SCHED_FIFO {priority}"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SELECTION = "report_rate or second_client or hostile or test_sustained"
 """A cheap cross-section: a timing test, a lease test, a host-link test, and one that needs the
 fault API (must be skipped)."""
