@@ -20,6 +20,7 @@ and shuts down cleanly on SIGINT or SIGTERM (servers closed, pty link removed, C
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import logging
 import math
@@ -55,6 +56,11 @@ DEFAULT_RT_PRIORITY = 10
 """The clock thread's ``SCHED_FIFO`` priority by default: above every normal process, so a busy
 machine cannot delay the boards' 1 kHz ticks (a real board has its own CPU), far below the
 kernel's own real-time threads. An assumption; without ``CAP_SYS_NICE`` it runs normally."""
+
+GIL_SWITCH_INTERVAL_S = 0.0002
+"""The interpreter's thread switch interval in ``dorahand-sim``, s (default 5 ms): how long the
+clock thread may wait for the GIL held by a busy server thread. An assumption: well under the
+0.5 ms late-tick bound, and long enough that switching costs little."""
 
 TIMING_LOG_PERIOD_S = 5.0
 """How often ``-v`` logs the real-time counters, s (a missed tick is warned about at once)."""
@@ -272,7 +278,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--rt-priority is 0 (normal scheduling) or 1-99")
 
     from firmware_sim.assembly.hand import VirtualHand
+    from firmware_sim.runtime.realtime import tune_thread
 
+    # every thread of this process (clock, servers, control channel) real-time: a thread that
+    # holds the GIL must not be preempted by another process while the clock waits for it
+    log.info("threads: %s", tune_thread(args.rt_priority or None, inherit=True))
     try:
         hand = VirtualHand.start(
             config,
@@ -331,6 +341,13 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         control.start()
     log.info("clock thread: %s", getattr(hand.clock, "scheduling", "virtual time"))
+    # Everything built so far lives as long as the hand: out of the collector's way, so a full
+    # collection (tens of ms with the whole hand's objects) never stalls a tick.
+    gc.collect()
+    gc.freeze()
+    # The clock thread waits at most this long for the GIL when another thread (a server's I/O,
+    # the control channel) holds it: Python's default 5 ms is five missed ticks.
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     urls = " ".join(hand.urls.values())
     extra = ""
     if hand.pty_server is not None and args.pty_link:

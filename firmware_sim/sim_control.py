@@ -283,12 +283,12 @@ class ControlServer:
             "slipped_ms": stats.slipped_ns / 1e6,
             "max_ms": stats.max * 1e3,
         }
-        if percentiles:  # tens of thousands of samples: a few ms of this process's CPU
+        if window:  # before the percentiles, whose own cost must not land in the window
+            out["window_max_ms"] = stats.take_window_max() * 1e3
+        if percentiles:  # tens of thousands of samples: about a millisecond of this process
             s = stats.summary()
             out["p50_ms"] = s.p50 * 1e3
             out["p99_ms"] = s.p99 * 1e3
-        if window:
-            out["window_max_ms"] = stats.take_window_max() * 1e3
         return out
 
     def op_slot_state(self, slot: int) -> str:

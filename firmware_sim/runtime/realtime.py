@@ -268,9 +268,12 @@ class RealTimeClock(Clock):
                 return
 
 
-def tune_thread(priority: int | None) -> str:
+def tune_thread(priority: int | None, *, inherit: bool = False) -> str:
     """Prepare the calling thread to run a real-time clock: a 1 µs timer slack (Linux) and, with
-    ``priority``, ``SCHED_FIFO`` at that priority where the process may have it.
+    ``priority``, ``SCHED_FIFO`` at that priority where the process may have it. With
+    ``inherit`` the threads it starts later get the same scheduling (a program that runs the
+    clock makes every thread that may hold the GIL real-time, so none can be preempted by
+    another process while the clock waits for the GIL); otherwise they run normally.
 
     :returns: how the thread is now scheduled, in words (for logs and the control channel).
     """
@@ -293,8 +296,7 @@ def tune_thread(priority: int | None) -> str:
     if setter is None:
         return "normal (no SCHED_FIFO on this platform)"
     try:
-        # reset on fork: threads this one starts (a re-opened pty server) run normally
-        policy = os.SCHED_FIFO | getattr(os, "SCHED_RESET_ON_FORK", 0)
+        policy = os.SCHED_FIFO | (0 if inherit else getattr(os, "SCHED_RESET_ON_FORK", 0))
         setter(0, policy, os.sched_param(priority))
     except (OSError, ValueError) as exc:
         log.info("real-time priority %d refused (%s): normal scheduling", priority, exc)
