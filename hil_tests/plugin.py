@@ -15,7 +15,7 @@ Options (group ``dorahand``)::
                          process, its fault API reached over its loopback control channel;
                          ``inprocess``: a real-time VirtualHand in the test process.
     --hil-lag-limit-ms M a test fails when its emulator fell more than M ms behind real time
-                         (default 1: one missed 1 kHz tick).
+                         (default $DORAHAND_HIL_LAG_LIMIT_MS, else 1: one missed 1 kHz tick).
 
 Fixtures:
 
@@ -66,6 +66,8 @@ URL_ENV = "DORAHAND_HAND_URL"
 
 DEFAULT_VARIANT = "3f"
 EMULATOR_KINDS = ("process", "inprocess")
+LAG_LIMIT_ENV = "DORAHAND_HIL_LAG_LIMIT_MS"
+"""Environment variable read when ``--hil-lag-limit-ms`` is not given."""
 DEFAULT_LAG_LIMIT_MS = 1.0
 """A test fails when its emulator fell further behind real time than this, ms (one period of the
 boards' 1 kHz: a missed tick)."""
@@ -158,10 +160,10 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group.addoption(
         "--hil-lag-limit-ms",
         type=float,
-        default=DEFAULT_LAG_LIMIT_MS,
+        default=None,
         metavar="MS",
-        help="fail a test whose emulator fell more than MS behind real time (default 1: one "
-        "missed 1 kHz tick)",
+        help="fail a test whose emulator fell more than MS behind real time (default "
+        f"${LAG_LIMIT_ENV}, else 1: one missed 1 kHz tick)",
     )
     group.addoption(
         "--hil-summary",
@@ -181,7 +183,7 @@ def pytest_configure(config: pytest.Config) -> None:
         variant=config.getoption("hand_variant") or DEFAULT_VARIANT,
         summary_path=Path(summary) if summary else None,
         emulator_kind=config.getoption("hil_emulator") or "process",
-        lag_limit_ms=float(config.getoption("hil_lag_limit_ms") or DEFAULT_LAG_LIMIT_MS),
+        lag_limit_ms=_lag_limit(config),
     )
     config.stash[RUN_KEY] = run
     config.pluginmanager.register(HilReporter(run), "dorahand-hil-reporter")
@@ -190,6 +192,20 @@ def pytest_configure(config: pytest.Config) -> None:
     # cores, beside the unit tests, would miss most of their 1 kHz ticks.
     if getattr(config.option, "dist", "no") == "load" and not hasattr(config, "workerinput"):
         config.option.dist = "loadgroup"
+
+
+def _lag_limit(config: pytest.Config) -> float:
+    given = config.getoption("hil_lag_limit_ms")
+    if given is not None:
+        return float(given)
+    env = os.environ.get(LAG_LIMIT_ENV)
+    if env:
+        try:
+            return float(env)
+        except ValueError:
+            msg = f"${LAG_LIMIT_ENV} must be a number of ms, got {env!r}"
+            raise pytest.UsageError(msg) from None
+    return DEFAULT_LAG_LIMIT_MS
 
 
 def vcan_available(channel: str = "vcan0") -> bool:

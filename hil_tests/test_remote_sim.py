@@ -21,7 +21,6 @@ fault API (must be skipped)."""
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("dorahand-emulator")  # never beside the plugin's own real-time emulator
 def test_hil_suite_against_dorahand_sim_in_another_process(tmp_path: Path) -> None:
     sim = subprocess.Popen(
         [sys.executable, "-m", "firmware_sim.sim_cli", "--tcp", "127.0.0.1:0", "--no-pty"],
