@@ -1,13 +1,14 @@
 """The emulated hand the plugin starts when no ``--hand-url`` is given.
 
-By default a ``dorahand-sim`` child process in real time
+For the plugin a ``dorahand-sim`` child process in real time
 (:class:`firmware_sim.sim_remote.RemoteHand`), served over TCP on 127.0.0.1 (a free port) and
 over a pty, so the tests reach it through
 :mod:`host_sdk` exactly as they reach a real hand, and nothing in the test process (pytest, the
 SDK's threads) can take the emulator's 1 kHz; its fault-injection API comes over the child's
 loopback control channel (:mod:`firmware_sim.sim_control`) behind proxies with the in-process
-API. ``EmulatedHand.start(..., process=False)`` runs an in-process real-time
-:class:`firmware_sim.assembly.hand.VirtualHand` instead (what ``tools.soak`` may use). The
+API. ``EmulatedHand.start(...)`` without ``process=True`` runs an in-process real-time
+:class:`firmware_sim.assembly.hand.VirtualHand` (what ``tools.soak`` uses, so that its memory
+checks see the emulator's own allocations). The
 plugin starts one per test process (session scope: the hand boots once) and brings it back to
 its power-up state after every test that injected faults (:meth:`EmulatedHand.restore`). Only
 the public API of the emulator is used: the fault injector (``hand.faults``) and the hand's own
@@ -63,10 +64,11 @@ class EmulatedHand:
 
     @classmethod
     def start(
-        cls, variant: str = "3f", *, seed: int = 0, pty: bool = True, process: bool = True
+        cls, variant: str = "3f", *, seed: int = 0, pty: bool = True, process: bool = False
     ) -> EmulatedHand:
-        """Start a real-time hand of ``variant`` (a ``dorahand-sim`` child process, or with
-        ``process=False`` in this process) and wait until every finger is operational."""
+        """Start a real-time hand of ``variant`` (in this process, or with ``process=True`` a
+        ``dorahand-sim`` child process: what the plugin starts) and wait until every finger is
+        operational."""
         hand: Any
         if process:
             from firmware_sim.sim_remote import RemoteHand
