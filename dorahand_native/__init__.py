@@ -78,6 +78,9 @@ NOT_COMPILED = frozenset(
         "firmware_sim.assembly.hand",
         "firmware_sim.assembly.background",
         "firmware_sim.faults",
+        # the control channel and its client: sockets and JSON, off the simulation's hot path
+        "firmware_sim.sim_control",
+        "firmware_sim.sim_remote",
     }
 )
 """Modules left interpreted; package ``__init__`` files are never compiled either (the guard must

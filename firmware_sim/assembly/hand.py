@@ -370,6 +370,10 @@ class VirtualHand:
     :param can_interface: put the boards on this python-can interface instead of the in-process
         modelled bus (e.g. ``"socketcan"``); needs ``can_channel``.
     :param can_channel: the python-can channel (e.g. ``"vcan0"``).
+    :param rt_priority: real time only: the ``SCHED_FIFO`` priority the clock thread asks for
+        (:class:`~firmware_sim.runtime.RealTimeClock`); None: normal scheduling.
+    :param spin_s: real time only: the clock's busy-wait before each deadline, s (None: the
+        clock's default, :data:`~firmware_sim.runtime.realtime.DEFAULT_SPIN_S`).
     """
 
     def __init__(
@@ -384,6 +388,8 @@ class VirtualHand:
         can_log: str | Path | None = None,
         can_interface: str | None = None,
         can_channel: str | None = None,
+        rt_priority: int | None = None,
+        spin_s: float | None = None,
     ) -> None:
         self.config = as_config(config)
         if (can_interface is None) != (can_channel is None):
@@ -393,8 +399,14 @@ class VirtualHand:
         # Which clock, kept by type: this module is interpreted (for help()), and isinstance()
         # from interpreted code on the compiled clocks goes through ABCMeta, whose caches the
         # compiled subclasses of the abstract Clock share (one answer for all of them).
-        self._realtime_clock: RealTimeClock | None = RealTimeClock(seed) if realtime else None
-        self._virtual_clock: VirtualClock | None = None if realtime else VirtualClock(seed)
+        self._realtime_clock: RealTimeClock | None = None
+        self._virtual_clock: VirtualClock | None = None
+        if realtime:
+            self._realtime_clock = RealTimeClock(seed, priority=rt_priority)
+            if spin_s is not None:
+                self._realtime_clock.set_spin(spin_s)
+        else:
+            self._virtual_clock = VirtualClock(seed)
         self.clock: Clock = self._realtime_clock or self._virtual_clock  # type: ignore[assignment]
         self.medium: Any
         if can_interface is not None and can_channel is not None:

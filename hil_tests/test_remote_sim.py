@@ -14,14 +14,13 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SELECTION = "report_rate or second_client or hostile or test_sustained"
 """A cheap cross-section: a timing test, a lease test, a host-link test, and one that needs the
 fault API (must be skipped)."""
 
 
 @pytest.mark.slow
-@pytest.mark.xdist_group("dorahand-emulator")  # never beside the plugin's own real-time emulator
 def test_hil_suite_against_dorahand_sim_in_another_process(tmp_path: Path) -> None:
     sim = subprocess.Popen(
         [sys.executable, "-m", "firmware_sim.sim_cli", "--tcp", "127.0.0.1:0", "--no-pty"],
