@@ -11,13 +11,13 @@ VCAN_RUN ?= ../shared/tools/vcan-run
 
 NATIVE_FLAGS ?=
 
-.PHONY: setup native test lint typecheck unit unit-pure hil demo bench vcan-test clean
+.PHONY: setup native test lint typecheck unit unit-pure hil demo bench vcan-test clean browser studio
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e '.[ml,dev]'
+	$(PY) -m pip install --quiet -e '.[ml,dev,studio]'
 	touch $(STAMP)
 
 # The simulator compiled by mypyc (dorahand_native, tools/build_native.py): a no-op while current,
@@ -44,7 +44,7 @@ unit-pure: setup
 
 # The HIL suite runs on its own, serially: its emulator runs in real time and its timing checks
 # (report rate, trigger skew, speed) need the CPU that a parallel unit run would take.
-hil: setup
+hil: setup browser
 	$(PY) -m pytest $(PYTEST_ARGS) --junitxml=hil-junit.xml hil_tests
 
 # The whole suite: lint and type checks fail it, then every test (vcan tests skip, visibly, where the
@@ -64,8 +64,19 @@ vcan-test: setup
 demo: setup
 	$(PY) -m tools.demo
 
-bench: setup
+bench: setup browser
 	$(PY) -m tools.bench
+
+# Headless Chromium from Debian for the studio's browser tests and figures (Playwright drives this
+# executable; it never downloads a browser of its own).
+browser:
+	command -v chromium >/dev/null || { apt-get update -qq && apt-get install -y -qq chromium; }
+
+# DoraHand Studio over an emulated hand: dorahand-sim on a free port and the studio on
+# http://127.0.0.1:8020/ (STUDIO_ARGS="--open" opens a browser). Ctrl-C stops both.
+STUDIO_ARGS ?=
+studio: setup
+	$(PY) -m tools.studio $(STUDIO_ARGS)
 
 clean:
 	-$(PY) -m tools.build_native --clean
