@@ -19,6 +19,7 @@ import asyncio
 import contextlib
 import hmac
 import logging
+import threading
 from collections.abc import AsyncIterator, Awaitable, Callable
 from importlib import resources
 from pathlib import Path
@@ -37,7 +38,10 @@ from host_sdk.errors import (
     CommandTimeout,
     ConnectionLost,
     DoraHandError,
+    FingerNotPresent,
+    InvalidUrl,
     LeaseError,
+    StrategyError,
 )
 from host_sdk.studio import configs
 from host_sdk.studio.studio import Studio
@@ -216,6 +220,8 @@ def create_app(
         return handler
 
     handles(ValueError, 400)
+    for kind in (StrategyError, InvalidUrl, FingerNotPresent):  # SDK errors that are ValueErrors
+        handles(kind, 400)
     handles(LeaseError, 409)
     handles(CommandRejected, 409)
     handles(CommandTimeout, 504)
@@ -385,10 +391,6 @@ def create_app(
     def cpa_runs() -> dict[str, Any]:
         return {"runs": [r.as_json() for r in studio.cpa.runs]}
 
-    @app.get("/api/cpa/runs/{run_id}")
-    def cpa_one(run_id: int) -> dict[str, Any]:
-        return studio.cpa.run_by_id(run_id).as_json()
-
     @app.get("/api/cpa/runs/{run_id}.csv")
     def cpa_csv(run_id: int) -> Response:
         run = studio.cpa.run_by_id(run_id)
@@ -398,6 +400,10 @@ def create_app(
             media_type="text/csv",
             headers={"Content-Disposition": f'attachment; filename="{name}"'},
         )
+
+    @app.get("/api/cpa/runs/{run_id}")
+    def cpa_one(run_id: int) -> dict[str, Any]:
+        return studio.cpa.run_by_id(run_id).as_json()
 
     @app.get("/api/cpa/gains")
     def cpa_gains(joint: str, loop: str) -> dict[str, Any]:
@@ -458,6 +464,10 @@ def create_app(
             pass
         finally:
             studio.hub.unsubscribe(sub)
-            await run_in_threadpool(studio.close_page, page)
+            # On its own thread, not awaited: a cancelled connection task (server shutdown)
+            # must still stop the hand and free the lease if this page controlled it.
+            threading.Thread(
+                target=studio.close_page, args=(page,), name="studio-page-closed", daemon=True
+            ).start()
 
     return app

@@ -92,7 +92,7 @@ class StudioServer:
             allowed = {f"{n}:{self.port}" for n in names} | names
         self.app = create_app(self.studio, token=token, allowed_hosts=allowed)
         config = uvicorn.Config(
-            self.app, log_level="warning", ws="websockets", lifespan="on", access_log=False
+            self.app, log_level="warning", ws="websockets-sansio", lifespan="on", access_log=False
         )
         self._server = uvicorn.Server(config)
         self._thread: threading.Thread | None = None
