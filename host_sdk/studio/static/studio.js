@@ -371,8 +371,19 @@ function renderPlots() {
   }
 }
 
-function frame() {
-  if (studio.dirty) { studio.dirty = false; try { renderLive(); renderPlots(); } catch (e) { console.error(e); } }
+/* Redraw at most RENDER_HZ times a second, and the plots only while the Live tab shows: drawing
+ * four canvases costs the page's one thread the time its websocket handler needs (every state is
+ * still buffered as it arrives, so nothing is lost by drawing less often). */
+const RENDER_HZ = 30;
+let lastRender = 0;
+function frame(now) {
+  if (studio.dirty && now - lastRender >= 1000 / RENDER_HZ - 1) {
+    studio.dirty = false; lastRender = now;
+    try {
+      renderLive();
+      if ($("#tab-live").classList.contains("active")) renderPlots();
+    } catch (e) { console.error(e); }
+  }
   requestAnimationFrame(frame);
 }
 
@@ -543,6 +554,7 @@ function wire() {
     $$("#tabs button").forEach((x) => x.classList.toggle("active", x === b));
     $$(".tab").forEach((t) => t.classList.toggle("active", t.id === `tab-${b.dataset.tab}`));
     if (b.dataset.tab === "cpa") drawCpa();
+    studio.dirty = true;
   });
   $("#btn-stop").addEventListener("click", stopAll);
   document.addEventListener("keydown", (e) => { if (e.key === "Escape") stopAll(); });
