@@ -233,7 +233,10 @@ def test_cpa_step_test_shows_the_metrics_python_computes_from_its_samples(
     assert run["error"] == ""
     ours = step_metrics(run["t"], run["y"], t0=run["t0"], y0=run["y0"], target=25.0)
     assert float(shown["rise"]) == pytest.approx(ours.rise_time_s)
-    assert float(shown["peak"]) == pytest.approx(ours.peak_time_s)
+    if ours.peak_time_s is None:
+        assert shown["peak"] == ""
+    else:
+        assert float(shown["peak"]) == pytest.approx(ours.peak_time_s)
     assert float(shown["overshoot"]) == pytest.approx(ours.overshoot_pct)
     assert float(shown["static"]) == pytest.approx(ours.static_error)
     if ours.settling_time_s is None:

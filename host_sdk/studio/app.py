@@ -373,6 +373,10 @@ def create_app(
         cfg = configs.parse_config_document(body.document)
         return {"finger": cfg.finger, "values": dict(cfg.values)}
 
+    @app.get("/api/rtkp/{finger}")
+    def rtkp(finger: str) -> dict[str, Any]:
+        return {"finger": finger, "values": studio.hand.rtkp_get(finger)}
+
     # ---- CPA ----
 
     @app.post("/api/cpa/run")

@@ -5,7 +5,8 @@ step ``y0`` and the target, :func:`step_metrics` computes (textbook definitions,
 *Modern Control Engineering*, §5-3):
 
 * **rise time**: from the response first reaching 10 % of the step to first reaching 90 %, s;
-* **peak time**: from the step to the largest excursion towards (or past) the target, s;
+* **peak time**: from the step to the largest excursion past the target, s (None for a response
+  that never overshoots: it has no peak, only its approach);
 * **overshoot**: how far that peak goes past the target, % of the step (0 if it never does);
 * **settling time**: from the step until the response stays within ``band`` (default 2 %) of the
   step around the target, s; None if the last sample is still outside;
@@ -116,7 +117,7 @@ def step_metrics(
     return StepMetrics(
         step=step,
         rise_time_s=rise,
-        peak_time_s=peak_time if r[k] > 0 else None,
+        peak_time_s=peak_time if r[k] > 1.0 else None,
         peak_value=peak_value if r[k] > 0 else None,
         overshoot_pct=overshoot,
         settling_time_s=settling,

@@ -335,6 +335,12 @@ def test_config_read_diff_write_and_load(open_page: Any, peer: FakeHandPeer) -> 
         assert r.status_code == 400 and "/tmp" not in r.json()["error"]
 
 
+def test_runtime_key_parameters_are_read(client: TestClient) -> None:
+    r = client.get("/api/rtkp/left")
+    assert r.status_code == 200 and r.json()["finger"] == "left"
+    assert client.get("/api/rtkp/thumb").status_code == 400
+
+
 def test_cpa_step_test_records_computes_and_exports(open_page: Any, peer: FakeHandPeer) -> None:
     from host_sdk.studio.stepresponse import step_metrics
 

@@ -602,6 +602,10 @@ function wire() {
     }
     notice(`loaded ${Object.keys(c.values).length} values from ${file.name}: Diff, then Write`);
   });
+  $("#btn-rtkp").addEventListener("click", async () => {
+    const r = await act("#config-error", () => api("GET", `/api/rtkp/${$("#config-finger").value}`));
+    if (r) $("#rtkp").textContent = `runtime key parameters of ${r.finger}: ` + Object.entries(r.values).map(([k, v]) => `${k} = ${+v.toPrecision(4)}`).join(", ");
+  });
   $("#cpa-loop").addEventListener("change", () => { $("#cpa-unit").textContent = LOOP_UNITS[$("#cpa-loop").value]; });
   $("#btn-cpa-run").addEventListener("click", runCpa);
   $("#btn-gains-read").addEventListener("click", readGains);
