@@ -83,7 +83,12 @@ function onMessage(msg) {
     case "state": onState(msg); break;
     case "hello": onHello(msg); break;
     case "lease": onLease(msg); break;
-    case "event": addEvent(msg); if (msg.kind.startsWith("finger_") || msg.kind === "reconnected") refreshInfo(); break;
+    case "event":
+      addEvent(msg);
+      if (msg.kind === "connection_lost") setConn("down", "hand link lost: reconnecting…");
+      if (msg.kind === "reconnected") setConn("up", "connected");
+      if (msg.kind.startsWith("finger_") || msg.kind === "reconnected") refreshInfo();
+      break;
     case "strategy": showStrategy(msg); break;
     case "cpa_run": refreshCpaRuns(); break;
     case "report_rate": $("#rate").textContent = msg.hz; break;
@@ -115,7 +120,7 @@ function onState(s) {
 
 function onHello(msg) {
   studio.page = msg.page;
-  setConn("up", "connected");
+  if (msg.info.connected) setConn("up", "connected"); else setConn("down", "hand link lost: reconnecting…");
   applyInfo(msg.info);
   $("#events").textContent = "";
   for (const e of msg.events) addEvent(e);
