@@ -58,8 +58,9 @@ STATIC = Path(str(resources.files("host_sdk.studio") / "static"))
 """The page's files (shipped as package data)."""
 
 BUS_UNAVAILABLE = (
-    "not available for this target: the bus view needs the emulator's control channel "
-    "(dorahand-sim's fault-control channel), which this hand does not expose"
+    "not available for this target: the host link carries no CAN frames, and this target "
+    "exposes no bus channel (the in-process emulator of `python -m tools.studio --in-process` "
+    "does; dorahand-sim's control channel is to come)"
 )
 
 
@@ -426,7 +427,9 @@ def create_app(
 
     @app.get("/api/bus")
     def bus() -> dict[str, Any]:
-        return {"available": False, "reason": BUS_UNAVAILABLE}
+        if studio.bus is None:
+            return {"available": False, "reason": BUS_UNAVAILABLE}
+        return studio.bus.snapshot()
 
     @app.get("/api/stability")
     def stability() -> dict[str, Any]:

@@ -18,6 +18,7 @@ from types import TracebackType
 
 from host_sdk.hand import Hand
 from host_sdk.studio.app import create_app
+from host_sdk.studio.bus import BusMonitor
 from host_sdk.studio.studio import CLIENT_NAME, Studio
 
 __all__ = ["DEFAULT_PORT", "LOOPBACK", "StudioServer", "is_loopback", "new_token"]
@@ -64,6 +65,7 @@ class StudioServer:
         host: str = LOOPBACK,
         port: int = DEFAULT_PORT,
         token: str | None = None,
+        bus: BusMonitor | None = None,
     ) -> None:
         if not is_loopback(host) and not token:
             raise ValueError(
@@ -74,7 +76,7 @@ class StudioServer:
         self.hand = hand
         self.host = host
         self.token = token
-        self.studio = Studio(hand)
+        self.studio = Studio(hand, bus=bus)
         self._sock = socket.socket(
             socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM
         )
@@ -99,12 +101,18 @@ class StudioServer:
 
     @classmethod
     def connect(
-        cls, url: str, *, host: str = LOOPBACK, port: int = DEFAULT_PORT, token: str | None = None
+        cls,
+        url: str,
+        *,
+        host: str = LOOPBACK,
+        port: int = DEFAULT_PORT,
+        token: str | None = None,
+        bus: BusMonitor | None = None,
     ) -> StudioServer:
         """Connect to the hand at ``url`` (watching, reconnecting) and build the server."""
         hand = Hand.connect(url, control="watch", reconnect=True, client_name=CLIENT_NAME)
         try:
-            return cls(hand, host=host, port=port, token=token)
+            return cls(hand, host=host, port=port, token=token, bus=bus)
         except BaseException:
             hand.close()
             raise

@@ -31,6 +31,7 @@ from host_sdk.errors import DoraHandError, LeaseError
 from host_sdk.events import Event, EventKind
 from host_sdk.hand import Hand, Versions
 from host_sdk.state import HandState
+from host_sdk.studio.bus import BusMonitor
 from host_sdk.studio.hub import StreamHub
 from host_sdk.studio.serialize import layout_json, state_json
 from host_sdk.vendor import GESTURES_3F, VENDOR_ONLY_5F_GESTURES, gesture
@@ -55,11 +56,15 @@ class Studio:
 
     :param hand: a connected :class:`Hand` (the studio does not take the lease until a page asks).
     :param hub: where states and events go (a new :class:`StreamHub` by default).
+    :param bus: the target's CAN bus, where it exposes one (:class:`~.bus.BusMonitor`).
     """
 
-    def __init__(self, hand: Hand, hub: StreamHub | None = None) -> None:
+    def __init__(
+        self, hand: Hand, hub: StreamHub | None = None, *, bus: BusMonitor | None = None
+    ) -> None:
         self.hand = hand
         self.hub = hub or StreamHub()
+        self.bus = bus
         self._lock = threading.RLock()
         self.controller: str | None = None
         """The page id that controls the hand through the studio, or None."""

@@ -552,6 +552,27 @@ async function writeGains() {
   if (r) notice("gains written (not saved to flash)");
 }
 
+/* ---------------------------------------------------------------- bus */
+
+const sigText = (sig) => typeof sig === "string" ? sig
+  : Object.entries(sig).map(([k, v]) => `${k}=${typeof v === "number" ? +v.toPrecision(4) : v}`).join(" ");
+
+async function refreshBus() {
+  let b;
+  try { b = await api("GET", "/api/bus"); } catch (e) { $("#bus-status").textContent = e.message; return; }
+  if (!b.available) { $("#bus-status").textContent = `Bus view ${b.reason}.`; $("#bus-view").hidden = true; return; }
+  $("#bus-view").hidden = false;
+  $("#bus-status").textContent = `${b.source}: ${b.bitrate / 1000} kbit/s, load ${b.load_pct.toFixed(1)} %, ${b.frames} frames, ${b.error_frames} error frames (${b.error_frames_per_s.toFixed(1)}/s)`;
+  const mt = $("#bus-messages tbody"); mt.textContent = "";
+  for (const m of b.messages) mt.append(el("tr", {}, el("td", { text: m.name }), el("td", { text: `0x${m.id.toString(16).toUpperCase()}` }),
+    el("td", { text: m.count }), el("td", { text: m.rate_hz.toFixed(1) }), el("td", { text: m.load_pct.toFixed(2) }),
+    el("td", { class: "muted", text: sigText(m.signals) })));
+  const nt = $("#bus-nodes tbody"); nt.textContent = "";
+  for (const n of b.nodes || []) nt.append(el("tr", { "data-state": n.state }, el("td", { text: n.name }), el("td", { text: n.state }), el("td", { text: n.tec }), el("td", { text: n.rec })));
+  const ft = $("#bus-frames tbody"); ft.textContent = "";
+  for (const f of b.recent.slice().reverse()) ft.append(el("tr", {}, el("td", { text: f.t.toFixed(4) }), el("td", { text: f.name }), el("td", { text: f.data }), el("td", { class: "muted", text: sigText(f.signals) })));
+}
+
 /* ---------------------------------------------------------------- wiring */
 
 function wire() {
@@ -615,7 +636,8 @@ function wire() {
   $("#btn-cpa-run").addEventListener("click", runCpa);
   $("#btn-gains-read").addEventListener("click", readGains);
   $("#btn-gains-write").addEventListener("click", writeGains);
-  api("GET", "/api/bus").then((b) => { $("#bus-status").textContent = b.available ? "" : `Bus view ${b.reason}.`; }).catch(() => {});
+  refreshBus();
+  setInterval(() => { if ($("#tab-bus").classList.contains("active")) refreshBus(); }, 1000);
   api("GET", "/api/stability").then((b) => { $("#stability-status").textContent = b.reason; }).catch(() => {});
 }
 
