@@ -10,15 +10,15 @@ says "not available for this target".
 :meth:`BusMonitor.on_message` runs on the source's thread (the emulator's clock thread) and only
 counts (no decoding there); :meth:`snapshot` decodes the latest frame of each message kind with
 cantools and the project's DBC (:func:`protocol.can.dbc.build_database`) and gives the bus load
-per message kind over the last :data:`WINDOW_S` (unstuffed frame lengths, interframe space
-included: :func:`protocol.can.busload.frame_bits`).
+per message kind over the last :data:`WINDOW_S` of *bus* time (the frames' own timestamps, so an
+emulator running slower than real time still shows the load its bus carries; unstuffed frame
+lengths, interframe space included: :func:`protocol.can.busload.frame_bits`).
 """
 
 from __future__ import annotations
 
 import collections
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -28,7 +28,7 @@ from protocol.can.busload import frame_bits
 __all__ = ["WINDOW_S", "BusMonitor"]
 
 WINDOW_S = 1.0
-"""Rates and loads are taken over at least this long, s."""
+"""Rates and loads are taken over at least this long of bus time, s."""
 
 RECENT = 30
 """Latest frames kept for the page's frame list."""
@@ -70,13 +70,16 @@ class BusMonitor:
         self.error_frames = 0
         self.frames = 0
         self._db: Any = None
-        self._window: tuple[float, dict[int, tuple[int, int]], int] = (time.monotonic(), {}, 0)
+        self._now = 0.0
+        """The latest frame's timestamp, s (bus time)."""
+        self._window: tuple[float | None, dict[int, tuple[int, int]], int] = (None, {}, 0)
         self._rates: dict[int, tuple[float, float]] = {}
         self._error_rate = 0.0
 
     def on_message(self, msg: Any) -> None:
         """Count one frame (a :class:`can.Message`); cheap, for the source's thread."""
         with self._lock:
+            self._now = max(self._now, float(msg.timestamp))
             if msg.is_error_frame:
                 self.error_frames += 1
                 return
@@ -116,23 +119,22 @@ class BusMonitor:
         }
 
     def _update_rates(self) -> None:
-        now = time.monotonic()
         t0, counts0, errors0 = self._window
-        elapsed = now - t0
-        if elapsed < WINDOW_S and self._rates:
-            return
         with self._lock:
+            now = self._now
             counts = {i: (k.count, k.bits) for i, k in self._kinds.items()}
             errors = self.error_frames
-        if elapsed > 0:
-            self._rates = {
-                i: (
-                    (c - counts0.get(i, (0, 0))[0]) / elapsed,
-                    (b - counts0.get(i, (0, 0))[1]) / elapsed,
-                )
-                for i, (c, b) in counts.items()
-            }
-            self._error_rate = (errors - errors0) / elapsed
+        if t0 is None:
+            self._window = (now, counts, errors)
+            return
+        elapsed = now - t0
+        if elapsed < WINDOW_S:
+            return
+        self._rates = {}
+        for i, (c, b) in counts.items():
+            c0, b0 = counts0.get(i, (0, 0))
+            self._rates[i] = ((c - c0) / elapsed, (b - b0) / elapsed)
+        self._error_rate = (errors - errors0) / elapsed
         self._window = (now, counts, errors)
 
     def snapshot(self) -> dict[str, Any]:

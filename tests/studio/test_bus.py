@@ -21,7 +21,12 @@ def test_the_emulators_bus_decoded_with_the_dbc_and_its_nodes_error_states() -> 
         assert {"SYNC", "TELEMETRY_POS_1", "TELEMETRY_POS_2", "TELEMETRY_POS_3"} <= names
         pos = next(m for m in snap["messages"] if m["name"] == "TELEMETRY_POS_1")
         assert {"angle_j0", "angle_j1"} <= set(pos["signals"])
-        assert snap["load_pct"] > 0 and snap["error_frames"] == 0
+        assert snap["error_frames"] == 0
+        sim.advance(1.2)  # a window of bus time for the rates
+        snap = monitor.snapshot()
+        sync = next(m for m in snap["messages"] if m["name"] == "SYNC")
+        assert sync["rate_hz"] == pytest.approx(100.0, rel=0.05)  # comm.telemetry_rate_hz
+        assert snap["load_pct"] > 0
         states = {n["name"]: n["state"] for n in snap["nodes"]}
         assert states == dict.fromkeys(("main", "slot1", "slot2", "slot3"), "error-active")
         sim.faults.can.corrupt(sender="slot1", count=20)
