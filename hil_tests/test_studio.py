@@ -162,20 +162,21 @@ def test_stop_from_a_watching_page_stops_a_moving_joint(open_page: Any) -> None:
     assert watcher.js("window.studio.controls") is False
     driver.tab("control")
     driver.page.select_option("#mode", "velocity")
-    driver.page.fill("#target-M0 .value", "25")
-    driver.page.click("#target-M0 .send")
-    driver.wait("document.querySelector('#joint-M0 td.mode').textContent === 'velocity'")
-    driver.wait("Math.abs(window.studio.last.vel[6]) > 10")
+    driver.page.fill("#target-R0 .value", "25")
+    driver.page.click("#target-R0 .send")
+    driver.wait("document.querySelector('#joint-R0 td.mode').textContent === 'velocity'")
+    r0 = "window.studio.layout.joints.findIndex((j) => j.alias === 'R0')"
+    driver.wait(f"Math.abs(window.studio.last.vel[{r0}]) > 10")
     watcher.page.click("#btn-stop")  # the emergency stop needs no lease
     # a stopped joint holds where it is (the hand's STOP: position mode at the current angle)
-    driver.wait("document.querySelector('#joint-M0 td.mode').textContent !== 'velocity'")
+    driver.wait("document.querySelector('#joint-R0 td.mode').textContent !== 'velocity'")
     time.sleep(0.3)  # let it come to rest, then it must stay there
-    before = driver.position("M0")
+    before = driver.position("R0")
     time.sleep(0.5)
-    assert abs(driver.position("M0") - before) < 1.0
+    assert abs(driver.position("R0") - before) < 1.0
     driver.page.select_option("#mode", "position")
-    driver.page.fill("#target-M0 .value", "0")
-    driver.page.click("#target-M0 .send")
+    driver.page.fill("#target-R0 .value", "0")
+    driver.page.click("#target-R0 .send")
 
 
 def test_an_out_of_range_target_is_refused_in_the_page_and_nothing_is_sent(
