@@ -420,20 +420,23 @@ async function loadStrategy() {
 
 /* ---------------------------------------------------------------- config */
 
+const shown = (v) => (typeof v === "number" ? +v.toPrecision(7) : v);
+
 async function readConfig() {
   const f = $("#config-finger").value;
   const c = await act("#config-error", () => api("GET", `/api/config/${f}`));
   if (!c) return;
   studio.config = c;
   const tb = $("#config-table tbody"); tb.textContent = "";
-  for (const [name, v] of Object.entries(c.values)) {
-    const p = c.params[name];
+  for (const [name, raw] of Object.entries(c.values)) {
+    const p = c.params[name]; const v = shown(raw);
+    c.values[name] = v;  // float32 values to 7 significant digits: what the board stores
     const input = el("input", { type: "number", step: "any", value: v, "data-param": name });
     if (p.access !== "rw") input.disabled = true;
     const tr = el("tr", { "data-param": name });
     input.addEventListener("input", () => tr.classList.toggle("changed", Number(input.value) !== c.values[name]));
     tr.append(el("td", { text: name }), el("td", {}, input), el("td", { text: String(v) }), el("td", { text: p.unit }),
-      el("td", { text: `${p.min} … ${p.max}` }), el("td", { text: String(p.default) }), el("td", { class: "what", text: p.description }));
+      el("td", { text: `${shown(p.min)} … ${shown(p.max)}` }), el("td", { text: String(shown(p.default)) }), el("td", { class: "what", text: p.description }));
     tb.append(tr);
   }
   $("#config-diff").textContent = c.factory_diff.length
