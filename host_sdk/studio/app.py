@@ -44,6 +44,7 @@ from host_sdk.errors import (
     StrategyError,
 )
 from host_sdk.studio import configs
+from host_sdk.studio.serialize import state_json
 from host_sdk.studio.studio import Studio
 
 __all__ = ["PAGE_HEADER", "TOKEN_COOKIE", "TOKEN_HEADER", "create_app"]
@@ -261,7 +262,7 @@ def create_app(
     @app.get("/api/state")
     def state() -> dict[str, Any]:
         last = studio.hand.last_state
-        return {"state": None if last is None else last.as_json()}
+        return {"state": None if last is None else state_json(last, 0)}
 
     @app.get("/api/events")
     def events() -> dict[str, Any]:

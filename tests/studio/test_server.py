@@ -54,6 +54,11 @@ def test_info_gives_product_layout_limits_versions_and_gestures(client: TestClie
     assert "ROCK" in info["gestures"]["invalid"]
 
 
+def test_the_latest_state_is_plain_json(client: TestClient) -> None:
+    state = client.get("/api/state").json()["state"]
+    assert state["present"] == ["palm", "left", "right", "middle"] and len(state["pos"]) == 8
+
+
 def test_every_state_reaches_the_page_in_order(open_page: Any) -> None:
     with open_page() as page:
         states: list[dict[str, Any]] = []

@@ -266,32 +266,41 @@ function addEvent(e) {
   while (list.children.length > 300) list.lastChild.remove();
 }
 
+/* DOM writes only where a value changed: a layout of the page per frame is what the websocket
+ * handler would otherwise wait behind. */
+function setAttr(node, key, value) { const v = String(value); if (node.getAttribute(key) !== v) node.setAttribute(key, v); }
+function setText(node, text) { if (node.textContent !== text) node.textContent = text; }
+function setData(node, key, value) { const v = String(value); if (node.dataset[key] !== v) node.dataset[key] = v; }
+
 function renderLive() {
   const s = studio.last; const layout = studio.layout;
   if (!s || !layout) return;
   const present = new Set(s.present); const reporting = new Set(s.reporting);
-  const chips = $("#fingers"); chips.textContent = "";
-  for (const f of layout.fingers) {
-    const state = !present.has(f) ? "0" : reporting.has(f) ? "1" : "booting";
-    chips.append(el("span", { class: "finger-chip", id: `finger-${f}`, "data-present": state, text: f }));
+  const chips = $("#fingers");
+  if (chips.children.length !== layout.fingers.length) {
+    chips.textContent = "";
+    for (const f of layout.fingers) chips.append(el("span", { class: "finger-chip", id: `finger-${f}`, text: f }));
   }
+  layout.fingers.forEach((f, i) => setData(chips.children[i], "present", !present.has(f) ? "0" : reporting.has(f) ? "1" : "booting"));
   layout.joints.forEach((j, i) => {
     const tr = $(`#joint-${j.alias}`);
-    const absent = s.pos[i] === null;
-    tr.dataset.absent = absent ? "1" : "0";
-    $(`#target-${j.alias}`).dataset.absent = present.has(j.finger) ? "0" : "1";
+    setData(tr, "absent", s.pos[i] === null ? "1" : "0");
+    setData($(`#target-${j.alias}`), "absent", present.has(j.finger) ? "0" : "1");
     const c = tr.children;
-    c[1].textContent = s.mode[i] || "–";
-    c[2].textContent = fmt(s.pos[i], 2); c[2].dataset.value = s.pos[i] === null ? "" : s.pos[i];
-    c[3].textContent = fmt(s.vel[i], 1); c[4].textContent = fmt(s.cur[i], 0); c[5].textContent = fmt(s.force[i], 0);
+    setText(c[1], s.mode[i] || "–");
+    setText(c[2], fmt(s.pos[i], 2)); setData(c[2], "value", s.pos[i] === null ? "" : s.pos[i]);
+    setText(c[3], fmt(s.vel[i], 1)); setText(c[4], fmt(s.cur[i], 0)); setText(c[5], fmt(s.force[i], 0));
   });
   const faults = Object.entries(s.faults).filter(([, v]) => v.length).map(([k, v]) => `${k}: ${v.join(", ")}`);
-  $("#faults").textContent = faults.length ? `faults — ${faults.join("; ")}` : "";
-  const st = studio.stats;
-  const lat = st.latencies.slice(-600).slice().sort((a, b) => a - b);
-  const p99 = lat.length ? lat[Math.min(lat.length - 1, Math.ceil(0.99 * lat.length) - 1)] : NaN;
-  $("#rate-measured").textContent = (st.rateWindow.length / 2).toFixed(0);
-  $("#stream-stats").textContent = `${st.received} states, ${st.gapsN} dropped by the studio, ${st.gapsSeq} lost before it; latency p99 ${fmt(p99, 1)} ms`;
+  setText($("#faults"), faults.length ? `faults — ${faults.join("; ")}` : "");
+  const st = studio.stats; const now = performance.now();
+  if (!renderLive.statsAt || now - renderLive.statsAt > 250) {  // counters: 4 times a second
+    renderLive.statsAt = now;
+    const lat = st.latencies.slice(-600).sort((a, b) => a - b);
+    const p99 = lat.length ? lat[Math.min(lat.length - 1, Math.ceil(0.99 * lat.length) - 1)] : NaN;
+    setText($("#rate-measured"), (st.rateWindow.length / 2).toFixed(0));
+    setText($("#stream-stats"), `${st.received} states, ${st.gapsN} dropped by the studio, ${st.gapsSeq} lost before it; latency p99 ${fmt(p99, 1)} ms`);
+  }
   renderTactile(s, present);
 }
 
@@ -328,9 +337,9 @@ function renderTactile(s, present) {
   for (const m of studio.layout.modules) {
     const marker = $(`#marker-${m.name}`); const d = s.tactile[m.name];
     const grp = $(`#touch-${m.finger}`);
-    if (grp) grp.classList.toggle("absent", !present.has(m.finger));
+    if (grp && grp.classList.contains("absent") === present.has(m.finger)) grp.classList.toggle("absent", !present.has(m.finger));
     const label = $(`#force-${m.name}`);
-    if (!d || d.f === null || d.f < 100) { marker.setAttribute("r", 0); if (label) label.textContent = d ? "" : ""; continue; }
+    if (!d || d.f === null || d.f < 100) { setAttr(marker, "r", "0"); if (label) setText(label, ""); continue; }
     const r = 3 + 14 * Math.sqrt(Math.min(1, d.f / m.range_mn));
     let cx, cy;
     if (m.palm) {
@@ -344,8 +353,8 @@ function renderTactile(s, present) {
       cx = x + LINK_W / 2;
       cy = g.dir < 0 ? y + LINK_LEN * (1 - frac) : y + LINK_LEN * frac;  // 0 at the module's base
     }
-    marker.setAttribute("cx", cx); marker.setAttribute("cy", cy); marker.setAttribute("r", r);
-    if (label) label.textContent = `${(d.f / 1000).toFixed(2)} N`;
+    setAttr(marker, "cx", cx.toFixed(1)); setAttr(marker, "cy", cy.toFixed(1)); setAttr(marker, "r", r.toFixed(1));
+    if (label) setText(label, `${(d.f / 1000).toFixed(2)} N`);
   }
 }
 
