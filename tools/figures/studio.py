@@ -8,7 +8,9 @@ headless Chromium (:mod:`host_sdk.studio.browser`) on its Live tab, plotting, fo
 - ``studio_stream_latency_ms``: p99 of the time from the SDK receiving a state to the page's
   ``onmessage`` for it (both read the same wall clock: the state carries the SDK's receipt time,
   the page takes ``Date.now()``). The baseline is the aim itself (30 ms), so the ratio says how
-  far under it the studio stays; ``extra`` has p50 and max.
+  far under it the studio stays; ``extra`` has p50 and max, and the same p99 seen at the same
+  time by a plain Python websocket client of the studio (``server_only_p99_ms``: the server's
+  share, without the browser; on a loaded machine both show its scheduling).
 - ``studio_samples_dropped``: states the studio received that never reached the page (gaps in
   the hub's running index as the page sees them). Baseline: none (the aim is 0). ``extra``: how
   many states the page got, states lost before the studio (gaps in the hand's sequence), and the
@@ -23,6 +25,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import threading
 import time
 from typing import Any
 
@@ -57,6 +60,24 @@ def _p(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, math.ceil(q * len(s)) - 1))] if s else math.nan
 
 
+def _plain_client(port: int, seconds: float, out: list[float]) -> None:
+    """Latency of every state as a bare websocket client (no browser) sees it, ms."""
+    import asyncio
+    import json
+
+    import websockets
+
+    async def run() -> None:
+        async with websockets.connect(f"ws://127.0.0.1:{port}/ws") as ws:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                msg = json.loads(await ws.recv())
+                if msg.get("type") == "state":
+                    out.append(time.time() * 1000.0 - msg["rx"])
+
+    asyncio.run(run())
+
+
 @functools.lru_cache(maxsize=1)
 def _browser_run() -> dict[str, Any]:
     """Stream to a headless page for :func:`run_seconds`; what the page counted."""
@@ -79,8 +100,14 @@ def _browser_run() -> dict[str, Any]:
                 " s.gapsSeq = 0; s.latencies = []; }"
             )
             sdk_missed0 = server.hand.stats["states_missed"]
+            plain: list[float] = []
+            client = threading.Thread(
+                target=_plain_client, args=(server.port, seconds, plain), daemon=True
+            )
             t0 = time.monotonic()
+            client.start()
             time.sleep(seconds)
+            client.join(10.0)
             stats = page.evaluate("() => window.studio.stats")
             elapsed = time.monotonic() - t0
             sdk_missed = server.hand.stats["states_missed"] - sdk_missed0
@@ -97,6 +124,7 @@ def _browser_run() -> dict[str, Any]:
         "p50": _p(latencies, 0.50),
         "p99": _p(latencies, 0.99),
         "max": max(latencies) if latencies else math.nan,
+        "plain_p99": _p(plain, 0.99),
         "connected": 1.0 if errors == "up" else 0.0,
     }
 
@@ -114,7 +142,12 @@ def studio_stream_latency_ms() -> Measurement:
         value=r["p99"],
         baseline=LATENCY_AIM_MS,
         baseline_label="the aim",
-        extra={"p50_ms": r["p50"], "max_ms": r["max"], "seconds": r["seconds"]},
+        extra={
+            "p50_ms": r["p50"],
+            "max_ms": r["max"],
+            "server_only_p99_ms": r["plain_p99"],
+            "seconds": r["seconds"],
+        },
     )
 
 

@@ -394,8 +394,10 @@ function frame(now) {
   if (studio.dirty && now - lastRender >= 1000 / RENDER_HZ - 1) {
     studio.dirty = false; lastRender = now;
     try {
-      renderLive();
+      // the plots first: uPlot reads the layout, and after the DOM writes of renderLive that
+      // read would force a layout of the whole page in every frame
       if ($("#tab-live").classList.contains("active")) renderPlots();
+      renderLive();
     } catch (e) { console.error(e); }
   }
   requestAnimationFrame(frame);
