@@ -223,7 +223,7 @@ def test_cpa_step_test_shows_the_metrics_python_computes_from_its_samples(
     page.page.fill("#cpa-target", "25")
     page.page.fill("#cpa-duration", "1.5")
     page.page.click("#btn-cpa-run")
-    page.wait("document.querySelectorAll('#cpa-runs tbody tr').length > 0", 15000)
+    page.wait("document.querySelectorAll('#cpa-runs tbody tr').length > 0", 25000)
     row = page.page.query_selector("#cpa-runs tbody tr")
     run_id = row.get_attribute("data-run")
     shown = {

@@ -1,7 +1,8 @@
 """The CPA step test: one joint, one loop, a recorded step, its figures, the loop's gains.
 
 A run records the joint's state stream for :data:`PRE_S` before the step (the value before it,
-``y0``, is their mean), sends the step target in the loop's mode, records for ``duration_s``, and
+``y0``, is their mean), sends the step target in the loop's mode, records for ``duration_s`` (of
+the hand's time: an emulator slower than real time still gives the whole span), and
 computes :func:`host_sdk.studio.stepresponse.step_metrics` from the recorded samples on the
 server. Times are the hand's clock; the step instant is the hand's time when the command left the
 host, estimated from the latest state (its hand timestamp plus the host time since it arrived).
@@ -54,6 +55,9 @@ PRE_S = 0.25
 
 MAX_DURATION_S = 10.0
 """Longest recording after the step, s."""
+
+WALL_FACTOR = 5.0
+"""A recording may take this many times its span in wall time (a slow emulator), then it ends."""
 
 KEEP_RUNS = 20
 """Runs kept for overlaying and export."""
@@ -217,6 +221,25 @@ class StepTester:
         finally:
             self._busy.release()
 
+    def _until(self, hand_time_s: float, span_s: float) -> str:
+        """Record until the hand's clock reaches ``hand_time_s`` (the recording is in the
+        hand's time, so an emulator running slower than real time still gives the full span);
+        at most :data:`WALL_FACTOR` × ``span_s`` + 2 s of wall time, or until STOP. Returns why
+        it ended early ('' when it did not)."""
+        hand = self._studio.hand
+        deadline = time.monotonic() + WALL_FACTOR * span_s + 2.0
+        while not self._abort.is_set():
+            last = hand.last_state
+            if last is not None and last.timestamp_s >= hand_time_s:
+                return ""
+            if time.monotonic() > deadline:
+                return (
+                    f"the hand's clock did not advance {span_s:g} s within "
+                    f"{WALL_FACTOR * span_s + 2.0:g} s: recording cut short"
+                )
+            self._abort.wait(0.01)
+        return ""
+
     def _record(
         self,
         spec: JointSpec,
@@ -242,12 +265,14 @@ class StepTester:
                 samples.append((state.timestamp_s, v))
 
         remove = hand.on_state(record)
+        short = ""
         try:
-            self._abort.wait(PRE_S)
+            start = hand.state().timestamp_s
+            short = self._until(start + PRE_S, PRE_S)
             last = hand.state()
             hand.send(cmd)
             t0 = last.timestamp_s + (time.monotonic() - last.received_s)
-            self._abort.wait(duration_s)
+            short = short or self._until(t0 + duration_s, duration_s)
         finally:
             remove()
             if mode is not ControlMode.POSITION:
@@ -264,6 +289,8 @@ class StepTester:
         error = ""
         if self._abort.is_set():
             error = "stopped before the end of the recording"
+        elif short:
+            error = short
         try:
             metrics = step_metrics(t, y, t0=t0, y0=y0, target=target, band=band)
         except ValueError as exc:
