@@ -198,6 +198,17 @@ def test_an_out_of_range_target_is_refused_in_the_page_and_nothing_is_sent(
             JointCommand.create("position", {"L0": 120})
         assert page.page.inner_text("#control-error") == str(sdk.value)
         page.page.screenshot(path=str(shots / "studio-control.png"), full_page=True)
+        # the group slider: ticked joints together, 'rev' ones mirrored, within every one's range
+        page.page.select_option("#mode", "current")
+        page.page.check("#target-L0 .grp")
+        page.page.check("#target-L1 .grp")
+        page.page.check("#target-L1 .rev")
+        assert page.page.get_attribute("#group-slider", "max") == "400"  # L1: ≤ 400 mA
+        page.page.eval_on_selector(
+            "#group-slider", "(e) => { e.value = 150; e.dispatchEvent(new Event('input')); }"
+        )
+        assert page.page.input_value("#target-L0 .value") == "150.0"
+        assert page.page.input_value("#target-L1 .value") == "-150.0"
         time.sleep(0.3)
         kinds = {type(x).__name__ for x in sent}
         assert "LeaseAcquire" in kinds

@@ -167,6 +167,10 @@ function buildLayout(layout) {
     const number = el("input", { type: "number", step: "any", "data-joint": j.alias, class: "value", value: "0" });
     slider.addEventListener("input", () => { number.value = (+slider.value).toFixed(1); if ($("#live-slide").checked) sendJoint(j.alias); });
     number.addEventListener("keydown", (e) => { if (e.key === "Enter") sendJoint(j.alias); });
+    const grp = el("input", { type: "checkbox", class: "grp", "data-joint": j.alias });
+    const rev = el("input", { type: "checkbox", class: "rev", "data-joint": j.alias });
+    grp.addEventListener("change", groupRange); rev.addEventListener("change", groupRange);
+    row.append(el("td", {}, grp), el("td", {}, rev));
     row.append(el("td", { text: `${j.alias} ${j.name}` }), el("td", {}, slider), el("td", {}, number),
                el("td", { class: "range muted" }), el("td", {}, el("button", { text: "Send", class: "send", "data-joint": j.alias, onclick: () => sendJoint(j.alias) })));
     targets.append(row);
@@ -174,6 +178,7 @@ function buildLayout(layout) {
     j.index = i;
   });
   applyMode();
+  groupRange();
   buildTactile(layout);
   buildPlots(layout);
   const fingerSel = $("#config-finger"); fingerSel.textContent = "";
@@ -195,6 +200,41 @@ function applyMode() {
     const v = mode === "position" && s && s.pos[j.index] !== null ? s.pos[j.index] : 0;
     slider.value = v; number.value = v.toFixed(1);
   }
+}
+
+/* The group slider (the vendor's "all, selected, reversed joints"): one value for every joint
+ * ticked "group", negated for those ticked "rev"; its range is what all of them accept. */
+function groupJoints() {
+  const mode = $("#mode").value;
+  return studio.layout.joints.filter((j) => j.limits[mode] && $(`#target-${j.alias} .grp`).checked)
+    .map((j) => ({ j, rev: $(`#target-${j.alias} .rev`).checked, lim: j.limits[mode] }));
+}
+
+function groupRange() {
+  const sel = groupJoints(); const slider = $("#group-slider");
+  $("#group-unit").textContent = { position: "°", velocity: "°/s", current: "mA", force: "mN" }[$("#mode").value];
+  let lo = -Infinity, hi = Infinity;
+  for (const { rev, lim } of sel) {
+    lo = Math.max(lo, rev ? -lim.max : lim.min); hi = Math.min(hi, rev ? -lim.min : lim.max);
+  }
+  const ok = sel.length > 0 && lo <= hi;
+  slider.disabled = $("#btn-send-group").disabled = !ok;
+  $("#group-note").textContent = !sel.length ? "tick joints to move them together" : ok ? `${sel.map((x) => (x.rev ? "−" : "") + x.j.alias).join(" ")}` : "no value suits every ticked joint";
+  if (ok) { slider.min = lo; slider.max = hi; if (+slider.value < lo || +slider.value > hi) slider.value = Math.max(lo, Math.min(hi, 0)); }
+}
+
+function groupSlide() {
+  const v = +$("#group-slider").value; $("#group-value").textContent = v.toFixed(1);
+  for (const { j, rev } of groupJoints()) {
+    const x = rev ? -v : v;
+    $(`#target-${j.alias} .slider`).value = x; $(`#target-${j.alias} .value`).value = x.toFixed(1);
+  }
+  if ($("#live-slide").checked) sendGroup();
+}
+
+function sendGroup() {
+  const t = {}; for (const { j } of groupJoints()) t[j.alias] = targetOf(j.alias);
+  return Object.keys(t).length ? send(t) : undefined;
 }
 
 function buildGestures(g) {
@@ -601,7 +641,13 @@ function wire() {
   $("#btn-acquire").addEventListener("click", () => act("#control-error", async () => onLease(await api("POST", "/api/lease/acquire", {}))).then(() => { if ($("#control-error").textContent) notice($("#control-error").textContent); }));
   $("#btn-takeover").addEventListener("click", () => act("#control-error", async () => onLease(await api("POST", "/api/lease/acquire", { take_over: true }))));
   $("#btn-giveback").addEventListener("click", () => act("#control-error", async () => onLease(await api("POST", "/api/lease/release", {}))));
-  $("#mode").addEventListener("change", applyMode);
+  $("#mode").addEventListener("change", () => { applyMode(); groupRange(); });
+  $("#group-slider").addEventListener("input", groupSlide);
+  $("#btn-send-group").addEventListener("click", sendGroup);
+  $("#btn-save-log").addEventListener("click", () => {
+    const lines = Array.from($("#events").children).reverse().map((li) => li.textContent);
+    download(`dorahand-events-${new Date().toISOString().replace(/[:.]/g, "-")}.txt`, lines.join("\n") + "\n", "text/plain");
+  });
   $("#btn-send-all").addEventListener("click", sendAll);
   $("#btn-reset").addEventListener("click", () => act("#control-error", () => api("POST", "/api/reset", {})));
   $("#btn-release").addEventListener("click", () => act("#control-error", () => api("POST", "/api/release", {})));
