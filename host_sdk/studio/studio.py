@@ -114,7 +114,17 @@ class Studio:
         self.hub.publish(item)
         if event.kind in (EventKind.FINGER_JOINED, EventKind.FINGER_LEFT):
             self._versions_dirty = True
-        if event.kind in (EventKind.LEASE_CHANGED, EventKind.CONNECTION_LOST):
+        if event.kind is EventKind.RECONNECTED and self.controller is None and self.hand.lease.held:
+            # the SDK took the lease back on reconnecting, but the page that held it is gone
+            try:
+                self.hand.lease.release()
+            except DoraHandError as exc:
+                log.warning("freeing the lease after reconnecting: %s", exc)
+        if event.kind in (
+            EventKind.LEASE_CHANGED,
+            EventKind.CONNECTION_LOST,
+            EventKind.RECONNECTED,
+        ):
             with self._lock:
                 if self.controller is not None and not self.hand.lease.held:
                     log.warning("the studio lost the control lease (%s)", event.detail)

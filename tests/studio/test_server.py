@@ -379,3 +379,26 @@ def test_bus_and_stability_say_they_are_not_available(client: TestClient) -> Non
     bus = client.get("/api/bus").json()
     assert bus["available"] is False and "not available for this target" in bus["reason"]
     assert client.get("/api/stability").json()["available"] is False
+
+
+def test_the_page_keeps_control_across_a_reconnect_and_is_told(peer: FakeHandPeer) -> None:
+    hand = Hand.connect(peer.url, control="watch", reconnect=True, client_name="dorahand-studio")
+    studio = Studio(hand)
+    try:
+        with TestClient(create_app(studio)) as c, c.websocket_connect("/ws") as ws:
+            page = ws.receive_json()["page"]
+            headers = {"x-studio-page": page}
+            assert c.post("/api/lease/acquire", json={}, headers=headers).status_code == 200
+            peer.drop_connections()
+            kinds = set()
+            while "reconnected" not in kinds:
+                msg = ws.receive_json()
+                if msg["type"] == "event":
+                    kinds.add(msg["kind"])
+            assert "connection_lost" in kinds
+            wait_until(lambda: hand.lease.held)
+            body = {"mode": "position", "targets": {"L0": 10}}
+            assert c.post("/api/command", json=body, headers=headers).status_code == 200
+    finally:
+        studio.close()
+        hand.close()
