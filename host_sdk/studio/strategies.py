@@ -46,6 +46,7 @@ class StrategyRunner:
         self.rep = 0
         self.repeat = 1
         self.error = ""
+        self._sent = 0
 
     def status(self) -> dict[str, Any]:
         """What the page shows: the steps, the state, where the run is."""
@@ -136,15 +137,25 @@ class StrategyRunner:
         self._resume.set()
         self._publish()
 
-    def stop(self, *, send_stop: bool = True) -> None:
-        """End a run (``send_stop``: also stop the hand's joints)."""
-        was_running = self.running
+    def signal_stop(self) -> None:
+        """Tell a run to end before its next command (returns at once; STOP calls this before
+        it sends the hand's Stop, then :meth:`stop`)."""
         self._stop.set()
         self._resume.set()
+
+    @property
+    def sent(self) -> int:
+        """Commands this runner has sent (all runs)."""
+        return self._sent
+
+    def stop(self, *, send_stop: bool = True) -> None:
+        """End a run (``send_stop``: also stop the hand's joints)."""
+        was_running = self.running or self.state in ("running", "paused")
+        self.signal_stop()
         th = self._thread
         if th is not None and th is not threading.current_thread():
             th.join(2.0)
-        if was_running:
+        if was_running and self.state in ("running", "paused"):
             self.state = "stopped"
             self._publish()
             if send_stop:
@@ -180,6 +191,7 @@ class StrategyRunner:
                         return
                     self.step = i
                     hand.send(step.command)
+                    self._sent += 1
                     self._publish()
                     if not self._wait(step.duration_s):
                         return

@@ -300,10 +300,18 @@ class Studio:
         self.hand.send(cmd)
 
     def stop(self, joint: str | None = None) -> None:
-        """The emergency stop: any page, lease or not; also ends a strategy or a step test."""
-        self.strategy.stop(send_stop=False)
+        """The emergency stop: any page, lease or not; also ends a strategy or a step test.
+
+        The hand's Stop goes out first, without waiting for a running strategy to end; a command
+        the strategy was already sending when STOP came is followed by a second Stop.
+        """
+        self.strategy.signal_stop()
         self.cpa.abort()
+        sent = self.strategy.sent
         self.hand.stop(joint)
+        self.strategy.stop(send_stop=False)
+        if self.strategy.sent != sent:
+            self.hand.stop(joint)
 
     def reset(self, page: str | None) -> None:
         """Every joint to zero (vendor RESET)."""

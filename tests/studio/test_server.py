@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from typing import Any
 
 import pytest
@@ -402,3 +403,19 @@ def test_the_page_keeps_control_across_a_reconnect_and_is_told(peer: FakeHandPee
     finally:
         studio.close()
         hand.close()
+
+
+def test_stop_during_a_strategy_is_the_last_word(open_page: Any, peer: FakeHandPeer) -> None:
+    fast = {k: {**v, "duration_time": 5} for k, v in PINCH.items()}
+    with open_page() as page:
+        page.post("/api/lease/acquire")
+        page.post("/api/strategy/load", {"document": fast})
+        page.post("/api/strategy/run", {"repeat": 0})
+        wait_until(lambda: len(peer.received_of(m.JointControl)) >= 6)
+        assert page.post("/api/stop").json() == {"ok": True}
+        assert page.get("/api/strategy").json()["state"] == "stopped"
+        n = len(peer.received)
+        time.sleep(0.1)  # no more motion after the stop
+        motion = [x for x in peer.received if isinstance(x, m.JointControl | m.Stop)]
+        assert isinstance(motion[-1], m.Stop)
+        assert not any(isinstance(x, m.JointControl) for x in peer.received[n:])
