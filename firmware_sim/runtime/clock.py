@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import heapq
 import itertools
-from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -117,8 +116,14 @@ class Task:
         return f"<Task {self.name!r} {kind}, priority {self.priority}, {state}>"
 
 
-class Clock(ABC):
+class Clock:
     """The scheduling API shared by the virtual and the real-time clock.
+
+    A plain base class, not an ``abc.ABC``: mypyc compiles the two clocks as native subclasses,
+    which do not get ABCMeta's per-class instance-check caches but share their base's, so from
+    interpreted code ``isinstance(VirtualClock(), RealTimeClock)`` came out ``True`` once a
+    virtual clock had been checked against ``Clock``. :attr:`now_ns` raises where a subclass does
+    not provide it.
 
     :param seed: seed of :attr:`rng` and of every :meth:`child_rng` stream.
 
@@ -138,9 +143,9 @@ class Clock(ABC):
     # ---- time -------------------------------------------------------------------------------
 
     @property
-    @abstractmethod
     def now_ns(self) -> int:
         """Current time in integer nanoseconds since the clock's epoch."""
+        raise NotImplementedError(f"{type(self).__name__} does not keep time")
 
     @property
     def now(self) -> float:

@@ -240,3 +240,13 @@ def test_lateness_stats_percentiles() -> None:
     assert s.max == pytest.approx(100e-6)
     stats.record_ns(-5)
     assert stats.summary().count == 101
+
+
+def test_isinstance_tells_the_two_clocks_apart_in_either_build() -> None:
+    """From interpreted code, each clock is an instance of its own class only (the compiled build
+    once shared one ABC instance-check cache among the subclasses of ``Clock``)."""
+    virtual, real = VirtualClock(1), RealTimeClock(1)
+    for _ in range(2):  # the second round answers from any cache the first one filled
+        assert isinstance(virtual, Clock) and isinstance(real, Clock)
+        assert isinstance(virtual, VirtualClock) and not isinstance(virtual, RealTimeClock)
+        assert isinstance(real, RealTimeClock) and not isinstance(real, VirtualClock)
