@@ -19,6 +19,8 @@ from collections import deque
 from collections.abc import Callable
 from typing import Protocol
 
+from firmware_sim.hostlink.input import DEFAULT_INPUT_LIMIT_BYTES, InputBuffer
+
 log = logging.getLogger(__name__)
 
 DEFAULT_BACKLOG_BYTES = 1 << 20
@@ -60,6 +62,8 @@ class Connection:
         writability.
     :param backlog_bytes: the most bytes held for the peer.
     :param overflow: what happens when that is exceeded.
+    :param input_limit_bytes: the most received bytes held unhandled before the server stops
+        reading this peer (see :class:`~firmware_sim.hostlink.input.InputBuffer`).
     """
 
     def __init__(
@@ -71,6 +75,7 @@ class Connection:
         *,
         backlog_bytes: int = DEFAULT_BACKLOG_BYTES,
         overflow: Overflow = Overflow.DISCONNECT,
+        input_limit_bytes: int = DEFAULT_INPUT_LIMIT_BYTES,
     ) -> None:
         self.transport = transport
         self.peer = peer
@@ -87,6 +92,8 @@ class Connection:
         self.bytes_out = 0
         self.dropped_bytes = 0
         """Bytes discarded by :attr:`Overflow.DROP_OLDEST`."""
+        self.input = InputBuffer(input_limit_bytes)
+        """Received bytes the firmware has not handled yet (the server's input lock guards it)."""
         self.session: Session | None = None
         self.tx_filter: Callable[[bytes], bytes] | None = None
         """Fault injection: applied to every chunk sent to the host (may corrupt or drop bytes)."""

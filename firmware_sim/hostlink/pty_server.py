@@ -30,6 +30,7 @@ import tty
 from pathlib import Path
 
 from firmware_sim.hostlink.connection import Connection, Overflow
+from firmware_sim.hostlink.input import DEFAULT_INPUT_LIMIT_BYTES, DEFAULT_TURN_BUDGET_BYTES
 from firmware_sim.hostlink.server import ByteStreamServer, SessionFactory
 from firmware_sim.runtime import Clock
 
@@ -63,8 +64,16 @@ class PtyServer(ByteStreamServer):
         *,
         link: str | os.PathLike[str] | None = None,
         threaded: bool | None = None,
+        input_limit_bytes: int = DEFAULT_INPUT_LIMIT_BYTES,
+        turn_budget_bytes: int = DEFAULT_TURN_BUDGET_BYTES,
     ) -> None:
-        super().__init__(session_factory, clock, threaded=threaded)
+        super().__init__(
+            session_factory,
+            clock,
+            threaded=threaded,
+            input_limit_bytes=input_limit_bytes,
+            turn_budget_bytes=turn_budget_bytes,
+        )
         self.link = Path(link) if link is not None else None
         self._master: int | None = None
         self._slave: int | None = None
@@ -96,6 +105,7 @@ class PtyServer(ByteStreamServer):
             self._wake,
             backlog_bytes=PTY_BACKLOG_BYTES,
             overflow=Overflow.DROP_OLDEST,
+            input_limit_bytes=self.input_limit_bytes,
         )
         self._add_connection(master, conn, self._read)
 
@@ -133,8 +143,11 @@ class PtyServer(ByteStreamServer):
         if conn is None:
             return
         while True:
+            size = self._read_size(conn, READ_SIZE)
+            if size == 0:
+                return  # input full: the tty buffer fills and the host's write blocks
             try:
-                data = os.read(fd, READ_SIZE)
+                data = os.read(fd, size)
             except (BlockingIOError, InterruptedError):
                 return
             except OSError as exc:

@@ -14,6 +14,16 @@ Two ways to run, chosen from the clock:
   directly. A test in the same process writes to the socket, advances the clock, and reads the
   answer.
 
+Input is bounded and shared fairly (:mod:`firmware_sim.hostlink.input`): received bytes wait in
+the connection's :class:`~firmware_sim.hostlink.input.InputBuffer`; a connection whose buffer is
+full is not read until the firmware has handled half of it (the kernel's receive window closes
+and the peer's ``send`` blocks, as against a real hand's TCP stack); the firmware handles input in
+*turns* of at most ``turn_budget_bytes``, split evenly between the connections that have input,
+one turn every :data:`POLL_PERIOD_S` while input waits (the first at once). So however fast one
+client sends, another's ``Hello`` waits at most a turn or two, the emulator's memory stays
+bounded, and the clock's ticks keep their time. A closed connection's unhandled input is
+discarded (counted in ``InputBuffer.discarded_bytes``).
+
 Robustness: a session factory or a session callback that raises is logged and costs only that
 connection; a peer that vanishes is a close; a peer that does not read fills a bounded backlog
 (see :class:`~firmware_sim.hostlink.connection.Connection`).
@@ -26,6 +36,7 @@ import logging
 import os
 import selectors
 import threading
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Self
@@ -33,6 +44,11 @@ from typing import Self
 from mypy_extensions import mypyc_attr
 
 from firmware_sim.hostlink.connection import Connection, Session
+from firmware_sim.hostlink.input import (
+    DEFAULT_INPUT_LIMIT_BYTES,
+    DEFAULT_TURN_BUDGET_BYTES,
+    fair_turn,
+)
 from firmware_sim.runtime import Clock, RealTimeClock, Task
 
 log = logging.getLogger(__name__)
@@ -57,13 +73,26 @@ class ByteStreamServer(ABC):
     :param session_factory: makes the session of each new connection.
     :param clock: the simulation's clock; a :class:`RealTimeClock` selects the threaded mode.
     :param threaded: force the mode (default: threaded exactly for a real-time clock).
+    :param input_limit_bytes: unhandled input held per connection before it is no longer read.
+    :param turn_budget_bytes: input the firmware handles per turn, every connection together.
     """
 
     transport = "stream"
 
     def __init__(
-        self, session_factory: SessionFactory, clock: Clock, *, threaded: bool | None = None
+        self,
+        session_factory: SessionFactory,
+        clock: Clock,
+        *,
+        threaded: bool | None = None,
+        input_limit_bytes: int = DEFAULT_INPUT_LIMIT_BYTES,
+        turn_budget_bytes: int = DEFAULT_TURN_BUDGET_BYTES,
     ) -> None:
+        if input_limit_bytes <= 0 or turn_budget_bytes <= 0:
+            raise ValueError(
+                f"input_limit_bytes ({input_limit_bytes}) and turn_budget_bytes "
+                f"({turn_budget_bytes}) must be positive"
+            )
         self._factory = session_factory
         self._clock = clock
         if threaded and not isinstance(clock, RealTimeClock):
@@ -71,7 +100,18 @@ class ByteStreamServer(ABC):
         self.threaded = isinstance(clock, RealTimeClock) if threaded is None else threaded
         self._sel = selectors.DefaultSelector()
         self._conns: dict[int, Connection] = {}
-        self._write_interest: set[int] = set()
+        self._events: dict[int, int] = {}
+        """The selector events each connection's descriptor is registered for (0: not at all)."""
+        self._handlers: dict[int, _Handler] = {}
+        self.input_limit_bytes = input_limit_bytes
+        self.turn_budget_bytes = turn_budget_bytes
+        self._input_lock = threading.Lock()
+        self._readers: list[Connection] = []
+        """Open connections in the order the fair turns visit them (guarded by the input lock)."""
+        self._turn_start = 0
+        self._turn_scheduled = False
+        self.input_turns = 0
+        """Turns of input handling run (a figure for tests and the bench)."""
         self._wake_r, self._wake_w = os.pipe()
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
@@ -164,10 +204,12 @@ class ByteStreamServer(ABC):
     # ---- the I/O loop ----
 
     def poll(self) -> None:
-        """One non-blocking I/O pass (the polled mode's clock task; harmless to call by hand)."""
+        """One non-blocking I/O pass and one input turn (the polled mode's clock task; harmless
+        to call by hand)."""
         if self._closed or self.threaded:
             return
         self._io_pass(0.0)
+        self._input_turn()
 
     def _run_thread(self) -> None:
         while not self._stop.is_set():
@@ -176,8 +218,19 @@ class ByteStreamServer(ABC):
             except Exception:  # the I/O thread must not die silently
                 log.exception("host-link %s I/O loop error", self.transport)
 
+    def _next_deadline(self) -> float | None:
+        """The next ``time.monotonic()`` at which the transport has housekeeping to do."""
+        return None
+
+    def _housekeeping(self) -> None:  # noqa: B027 - a hook transports may override
+        """The transport's timed work (called after every I/O pass)."""
+
     def _io_pass(self, timeout: float | None) -> None:
-        self._update_write_interest()
+        self._update_interest()
+        deadline = self._next_deadline()
+        if deadline is not None:
+            wait = max(0.0, deadline - time.monotonic())
+            timeout = wait if timeout is None else min(timeout, wait)
         for key, mask in self._sel.select(timeout):
             handler: _Handler = key.data
             fd = key.fd if isinstance(key.fd, int) else int(key.fd)
@@ -188,19 +241,26 @@ class ByteStreamServer(ABC):
         for fd, conn in list(self._conns.items()):
             if conn.close_requested:
                 self._close_conn(fd, "closed by the firmware or for backpressure")
-        self._update_write_interest()
+        self._housekeeping()
+        self._update_interest()
 
-    def _update_write_interest(self) -> None:
+    def _update_interest(self) -> None:
+        """Watch each connection for reading unless its input is full, for writing while output
+        waits; a descriptor wanting neither is taken out of the selector."""
         for fd, conn in self._conns.items():
-            want = conn.pending_bytes > 0
-            if want != (fd in self._write_interest):
-                events = selectors.EVENT_READ | (selectors.EVENT_WRITE if want else 0)
-                key = self._sel.get_key(fd)
-                self._sel.modify(fd, events, key.data)
-                if want:
-                    self._write_interest.add(fd)
-                else:
-                    self._write_interest.discard(fd)
+            want = (0 if conn.input.paused else selectors.EVENT_READ) | (
+                selectors.EVENT_WRITE if conn.pending_bytes > 0 else 0
+            )
+            have = self._events.get(fd, 0)
+            if want == have:
+                continue
+            if have == 0:
+                self._sel.register(fd, want, self._handlers[fd])
+            elif want == 0:
+                self._sel.unregister(fd)
+            else:
+                self._sel.modify(fd, want, self._handlers[fd])
+            self._events[fd] = want
 
     def _wake(self) -> None:
         if not self.threaded or not self._wake_open:
@@ -233,7 +293,11 @@ class ByteStreamServer(ABC):
     def _add_connection(self, fd: int, conn: Connection, on_readable: _Handler) -> None:
         """Register a new connection and have the firmware make its session."""
         self._conns[fd] = conn
+        self._handlers[fd] = on_readable
         self._sel.register(fd, selectors.EVENT_READ, on_readable)
+        self._events[fd] = selectors.EVENT_READ
+        with self._input_lock:
+            self._readers.append(conn)
         self.connections_total += 1
         log.info("host connected: %s", conn.url)
         self._deliver(lambda: self._attach(conn))
@@ -247,34 +311,96 @@ class ByteStreamServer(ABC):
             log.exception("host-link session for %s could not be made; closing it", conn.url)
             conn.request_close()
 
+    def _read_size(self, conn: Connection, chunk: int) -> int:
+        """How much the transport may read for ``conn`` now: 0 pauses it (its input is full).
+
+        Called on the I/O side only (the one place input grows), so the space can only grow
+        between this and the read.
+        """
+        space = conn.input.space()
+        if space == 0:
+            with self._input_lock:
+                conn.input.paused = True
+        return min(chunk, space)
+
     def _received(self, conn: Connection, data: bytes) -> None:
-        """Hand received bytes to the connection's session."""
+        """Queue received bytes for the firmware's next input turn."""
         conn.bytes_in += len(data)
         if conn.rx_filter is not None:
             data = conn.rx_filter(data)
             if not data:
                 return
-
-        def run() -> None:
-            session = conn.session
-            if session is None or conn.closed:
+        with self._input_lock:
+            if conn.closed:
                 return
-            try:
-                session.on_data(data)
-            except Exception:  # bad input must not take the sim down
-                log.exception("host-link session %s failed on input; closing it", conn.url)
-                conn.request_close()
+            conn.input.push(data)
+            if not conn.input.space():
+                conn.input.paused = True
+            start = self.threaded and not self._turn_scheduled
+            if start:
+                self._turn_scheduled = True
+        if start:
+            self._clock_soon(self._input_turn)
 
-        self._deliver(run)
+    def _clock_soon(self, callback: Callable[[], None]) -> None:
+        clock = self._clock
+        if isinstance(clock, RealTimeClock):
+            clock.call_soon_threadsafe(callback)
+
+    def _input_turn(self) -> None:
+        """One turn of input handling, on the clock's thread (see the module docstring)."""
+        with self._input_lock:
+            if self._closed:
+                self._turn_scheduled = False
+                return
+            ready = [c for c in self._readers if c.session is not None and not c.closed]
+            taken = fair_turn([c.input for c in ready], self.turn_budget_bytes, self._turn_start)
+            if ready:
+                self._turn_start = (self._turn_start + 1) % len(ready)
+            resumed = False
+            for c in ready:
+                if c.input.paused and len(c.input) <= c.input.resume_bytes:
+                    c.input.paused = False
+                    resumed = True
+            more = any(len(c.input) for c in self._readers)
+            if self.threaded:
+                self._turn_scheduled = more
+        if taken:
+            self.input_turns += 1
+        for i, data in taken:
+            self._hand_over(ready[i], data)
+        if resumed:
+            self._wake()
+        if more and self.threaded:
+            self._clock.call_later(
+                POLL_PERIOD_S, self._input_turn, name=f"hostlink-{self.transport}-input"
+            )
+
+    def _hand_over(self, conn: Connection, data: bytes) -> None:
+        session = conn.session
+        if session is None or conn.closed:
+            return
+        try:
+            session.on_data(data)
+        except Exception:  # bad input must not take the sim down
+            log.exception("host-link session %s failed on input; closing it", conn.url)
+            conn.request_close()
 
     def _close_conn(self, fd: int, why: str) -> None:
         conn = self._conns.pop(fd, None)
         if conn is None:
             return
-        self._write_interest.discard(fd)
-        self._unregister(fd)
+        self._handlers.pop(fd, None)
+        if self._events.pop(fd, 0):
+            self._unregister(fd)
         self._close_fd(fd, conn)
         conn.mark_closed()
+        with self._input_lock:
+            if conn in self._readers:
+                self._readers.remove(conn)
+            dropped = conn.input.discard()
+        if dropped:
+            log.info("host %s closed with %d bytes of its input unhandled", conn.url, dropped)
         log.info("host disconnected: %s (%s)", conn.url, why)
 
         def run() -> None:

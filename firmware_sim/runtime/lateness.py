@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
-from collections import deque
+from array import array
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
 
 NS_PER_S = 1_000_000_000
 
@@ -28,12 +33,20 @@ class LatenessStats:
     ``count`` cover every sample. ``missed_ticks`` counts missed deadlines: periodic ticks that
     started more than a whole period late (they still ran, in order). ``slipped_ns`` is the time
     the whole simulation slipped against the wall clock to stay within its allowed lag.
+
+    The window is a ring of 64-bit integers allocated whole at construction (512 KiB for the
+    default), so the memory it takes is flat from the first tick: a window of Python ints filling
+    up grew a real-time hand's memory by about 0.5 MiB/s for its first minute (17 such stats, one
+    per periodic task), which long runs' memory checks could not tell from a leak.
     """
 
     def __init__(self, window: int = 65_536) -> None:
         if window <= 0:
             raise ValueError(f"window must be positive, got {window}")
-        self._samples: deque[int] = deque(maxlen=window)
+        self._ring = array("q", bytes(8 * window))
+        self._window = window
+        self._pos = 0
+        self._filled = 0
         self.count = 0
         self._max_ns = 0
         self.missed_ticks = 0
@@ -42,16 +55,25 @@ class LatenessStats:
     def record_ns(self, lateness_ns: int) -> None:
         """Add one sample (negative values, i.e. early starts, count as 0)."""
         lateness_ns = max(lateness_ns, 0)
-        self._samples.append(lateness_ns)
+        self._ring[self._pos] = lateness_ns
+        self._pos = (self._pos + 1) % self._window
+        if self._filled < self._window:
+            self._filled += 1
         self.count += 1
         self._max_ns = max(self._max_ns, lateness_ns)
 
+    def _window_array(self) -> NDArray[np.int64]:
+        """The samples in the window as a numpy int64 array (a copy; order not kept)."""
+        import numpy as np
+
+        return np.frombuffer(self._ring, dtype=np.int64)[: self._filled].copy()
+
     def _percentile(self, q: float) -> float:
-        if not self._samples:
+        if not self._filled:
             return 0.0
         import numpy as np
 
-        return float(np.percentile(np.fromiter(self._samples, dtype=np.int64), q)) / NS_PER_S
+        return float(np.percentile(self._window_array(), q)) / NS_PER_S
 
     @property
     def p50(self) -> float:
@@ -70,10 +92,10 @@ class LatenessStats:
 
     def summary(self) -> LatenessSummary:
         """All figures at once (one percentile pass)."""
-        if self._samples:
+        if self._filled:
             import numpy as np
 
-            arr = np.fromiter(self._samples, dtype=np.int64)
+            arr = self._window_array()
             p50, p99 = (float(v) / NS_PER_S for v in np.percentile(arr, [50.0, 99.0]))
         else:
             p50 = p99 = 0.0
@@ -83,7 +105,8 @@ class LatenessStats:
 
     def reset(self) -> None:
         """Forget every sample."""
-        self._samples.clear()
+        self._pos = 0
+        self._filled = 0
         self.count = 0
         self._max_ns = 0
         self.missed_ticks = 0

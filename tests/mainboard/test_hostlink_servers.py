@@ -21,6 +21,14 @@ from firmware_sim.hostlink import (
 )
 from firmware_sim.hostlink.connection import Overflow
 from firmware_sim.runtime import RealTimeClock, VirtualClock
+from protocol.host import (
+    PROTOCOL_VERSION,
+    FrameDecoder,
+    RejectCode,
+    decode_message,
+    encode_message,
+    messages,
+)
 
 ALL_BYTES = bytes(range(256))
 
@@ -131,19 +139,47 @@ def test_a_client_that_never_reads_is_disconnected_not_waited_for() -> None:
         client.close()
 
 
-def test_max_clients_are_enforced() -> None:
+def read_until_eof(sock: socket.socket, clock: VirtualClock, wall_s: float = 3.0) -> bytes:
+    """Everything ``sock`` receives until the server closes it, advancing the clock meanwhile."""
+    sock.setblocking(False)
+    got = b""
+    end = time.monotonic() + wall_s
+    while time.monotonic() < end:
+        clock.advance(0.001)
+        try:
+            chunk = sock.recv(4096)
+        except BlockingIOError:
+            time.sleep(0.002)
+            continue
+        if not chunk:
+            return got
+        got += chunk
+    raise AssertionError(f"the server did not close the connection; got {got!r}")
+
+
+def test_a_client_beyond_max_clients_is_refused_with_a_reason() -> None:
     clock = VirtualClock()
     sessions: list[Echo] = []
     with TcpServer(lambda c: Echo(c, sessions), clock, port=0, max_clients=1) as server:
         a = socket.create_connection(server.address)
         clock.advance(0.003)
         b = socket.create_connection(server.address)
-        clock.advance(0.003)
-        b.settimeout(1.0)
-        assert b.recv(1) == b""
+        b.sendall(encode_message(messages.Hello(PROTOCOL_VERSION, "late"), 77))
+        frames = FrameDecoder().feed(read_until_eof(b, clock))
+        assert len(frames) == 1
+        reject = decode_message(frames[0])
+        assert isinstance(reject, messages.Reject)
+        assert reject.code is RejectCode.BUSY
+        assert (reject.ref_seq, reject.ref_type) == (77, messages.Hello.TYPE)
+        assert "at most 1 clients" in reject.reason
         assert server.refused == 1 and len(sessions) == 1
+        # a client that says nothing is told too, unasked, then closed (not reset)
+        c = socket.create_connection(server.address)
+        (frame,) = FrameDecoder().feed(read_until_eof(c, clock))
+        assert isinstance(decode_message(frame), messages.Reject)
         a.close()
         b.close()
+        c.close()
 
 
 def test_tcp_threaded_with_the_real_time_clock() -> None:
