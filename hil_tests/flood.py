@@ -5,8 +5,9 @@
   ``/proc``, and stops it (SIGINT, then SIGKILL). What a lab sharing one virtual hand runs, and
   what the flood tests, ``tools.fuzz`` and the bench measure against.
 * :class:`Flooder` — one TCP connection sending mutated frames
-  (:class:`~hil_tests.fuzz.FrameMutator`) as fast as the peer takes them, on its own thread, reading and dropping what comes back so that
-  it stays connected: the "one connection flooding at full speed" of the reliability checks.
+  (:class:`~hil_tests.fuzz.FrameMutator`) as fast as the peer takes them, on its own thread,
+  reading and dropping what comes back so that it stays connected: the "one connection flooding
+  at full speed" of the reliability checks.
 """
 
 from __future__ import annotations

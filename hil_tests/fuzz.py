@@ -61,6 +61,7 @@ _MOTION_TYPES = frozenset(
         messages.SetNetwork,
         messages.ResetNetwork,
         messages.ConfigWrite,
+        messages.ConfigReset,
         messages.RtkpClear,
         messages.RtkpRecord,
         messages.ConfigureWatchdog,

@@ -157,6 +157,7 @@ _MOTION_TYPES = frozenset(
         m.RtkpRecord,
         m.RtkpClear,
         m.ConfigWrite,
+        m.ConfigReset,
         m.SetNetwork,
         m.ResetNetwork,
     )
@@ -1151,6 +1152,13 @@ class Hand:
                 "write configuration",
                 timeout=CONFIG_TIMEOUT_S,
             )
+
+    def config_reset(self, finger: str | int, *, save: bool = True) -> None:
+        """Restore a finger board's factory configuration (the board's own image: catalogue
+        defaults and its factory calibration); ``save`` also stores it in flash, replacing a
+        changed stored configuration (see :meth:`FingerConfig.diff`)."""
+        slot = self._finger_slot(finger)
+        self._request(m.ConfigReset(slot, save), "reset configuration", timeout=CONFIG_TIMEOUT_S)
 
     def set_network(self, ip: str, netmask: str, gateway: str = "0.0.0.0") -> None:
         """Set the hand's IPv4 address, netmask and gateway (takes effect on the hand's side;

@@ -989,6 +989,16 @@ class ConfigWrite(Message):
         _check_params(self.params, "ConfigWrite.params", rtkp=False)
 
 
+@_tx(0x37)
+@dataclass(frozen=True, slots=True)
+class ConfigReset(Message):
+    """Restore a board's factory configuration (its own image: the catalogue's defaults and the
+    board's factory calibration); ``commit`` also saves it to flash, replacing what is stored."""
+
+    slot: int = wire(SLOT)
+    commit: bool = wire(Boolean(doc="save the factory configuration to flash"), True)
+
+
 # ---------------------------------------------------------------------------------------------
 # 0x4_ network
 

@@ -214,6 +214,7 @@ def examples() -> list[tuple[int, m.Message]]:
             ),
             commit=True,
         ),
+        m.ConfigReset(3, commit=True),
         m.SetNetwork("10.0.0.7", "255.255.0.0", "0.0.0.0"),
         m.ResetNetwork(),
         m.HandState(1_000_000, 60, 0x0F, _palm(), tuple(_finger(s, s) for s in (1, 2, 3))),

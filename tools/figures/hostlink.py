@@ -95,3 +95,24 @@ def hostlink_flood_hello_ms() -> Measurement:
             "rss_after_MiB": rss_after / 1024,
         },
     )
+
+
+@figure("fuzz_frames_per_s", unit="frames/s", higher_is_better=True, aim="report")
+def fuzz_frames_per_s() -> Measurement:
+    """A tools.fuzz campaign's rate against dorahand-sim in its own process (reported)."""
+    from tools.fuzz import run_campaign
+
+    with SimProcess(["--seed", "2"]) as sim:
+        time.sleep(1.0)
+        result = run_campaign(sim.url, FUZZ_FRAMES, connections=2, seed=2, pid=sim.pid)
+    if result.failures:
+        raise RuntimeError(f"the fuzz campaign failed: {result.failures[:3]}")
+    return Measurement(
+        value=result.frames_per_s,
+        extra={
+            "frames": float(result.frames_sent),
+            "rejects": float(result.rejects),
+            "sessions_checked": float(result.sessions_checked),
+            "late_rss_growth_KiB": float(result.late_growth_kib or 0),
+        },
+    )

@@ -115,6 +115,7 @@ _LEASED: frozenset[type[messages.Message]] = frozenset(
         messages.RtkpRecord,
         messages.RtkpClear,
         messages.ConfigWrite,
+        messages.ConfigReset,
         messages.SetNetwork,
         messages.ResetNetwork,
     }
@@ -983,6 +984,32 @@ class MainBoardFirmware:
         write_next()
         return _NO_REPLY
 
+    def _config_reset(self, s: HostSession, m: messages.ConfigReset, seq: int) -> object:
+        """The board's factory image into RAM (CAN FACTORY_RESET), then flash if ``commit``."""
+        self._finger_only(m.slot, "finger configuration")
+        slot = m.slot
+
+        def finish(results: list[ParamResult] | None) -> None:
+            if not self._async_done(slot, s):
+                return
+            problem = _param_problem(results, slot)
+            if problem is not None:
+                s.reject(seq, m.TYPE, *problem)
+            else:
+                self.counters.acks += 1
+                s.ack(seq, m.TYPE)
+
+        def reset(results: list[ParamResult] | None) -> None:
+            problem = _param_problem(results, slot)
+            if problem is None and m.commit:
+                self.can.param_request(slot, ParamOp.SAVE, finish, timeout_s=1.0)
+            else:
+                finish(results)
+
+        self._busy.add(slot)
+        self.can.param_request(slot, ParamOp.FACTORY_RESET, reset)
+        return _NO_REPLY
+
     def _set_network(self, s: HostSession, m: messages.SetNetwork, seq: int) -> None:
         self.network = (m.ip, m.netmask, m.gateway)
 
@@ -1202,6 +1229,7 @@ _HANDLERS: dict[type[messages.Message], Callable[..., object]] = {
     messages.RtkpClear: MainBoardFirmware._rtkp_clear,
     messages.ConfigRead: MainBoardFirmware._config_read,
     messages.ConfigWrite: MainBoardFirmware._config_write,
+    messages.ConfigReset: MainBoardFirmware._config_reset,
     messages.SetNetwork: MainBoardFirmware._set_network,
     messages.ResetNetwork: MainBoardFirmware._reset_network,
 }

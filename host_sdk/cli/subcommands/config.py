@@ -1,4 +1,4 @@
-"""``dorahand config``: a board's configuration — read, write, save, load, diff."""
+"""``dorahand config``: a board's configuration — read, write, save, load, diff, reset."""
 
 from __future__ import annotations
 
@@ -45,6 +45,17 @@ def add_subparser(subparsers: Any) -> None:
     d = actions.add_parser("diff", help="parameters that differ from the factory defaults")
     d.add_argument("source", help="a board (palm, left, …) or a JSON configuration file")
     d.add_argument("--json", action="store_true", help="print one JSON object")
+    rs = actions.add_parser(
+        "reset",
+        help="restore a finger's factory configuration and store it in flash",
+        description="Restore a finger board's factory configuration (its own image: the "
+        "catalogue's defaults and its factory calibration) and save it, replacing a changed "
+        "stored configuration (what `config diff` shows).",
+    )
+    rs.add_argument("finger", nargs="?", help="left, right or middle (or give --slot)")
+    rs.add_argument("--slot", type=int, help="the finger's slot number (1…6)")
+    rs.add_argument("--no-save", action="store_true", help="only in RAM, not in flash")
+    add_take_over(rs)
     p.set_defaults(func=run)
 
 
@@ -78,6 +89,15 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"{args.file} names no board: give --finger")
         with connect(args) as hand:
             hand.config_write(finger, cfg, save=not args.no_save)
+        return 0
+    if action == "reset":
+        if (args.finger is None) == (args.slot is None):
+            raise CliError("config reset: name the finger (left, right, middle) or give --slot N")
+        target: str | int = args.finger if args.finger is not None else args.slot
+        with connect(args) as hand:
+            hand.config_reset(target, save=not args.no_save)
+        where = args.finger or f"slot {args.slot}"
+        print(f"{where}: factory configuration restored" + ("" if args.no_save else " and saved"))
         return 0
     # diff
     if Path(args.source).suffix == ".json" or Path(args.source).is_file():
