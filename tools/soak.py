@@ -16,13 +16,24 @@ and checks that
 * no exception escapes: every error is one the operation may meet (a finger being swapped is
   absent; a command during a disconnection finds the link down), and the emulator's clock never
   stops on an error;
-* memory stays flat: the interpreter's live memory blocks (``sys.getallocatedblocks()``) after
-  the warm-up and at the end differ by less than :data:`BLOCK_GROWTH_LIMIT`; with
-  ``--tracemalloc`` also the traced bytes (less than :data:`MEMORY_GROWTH_LIMIT_BYTES`), with the
-  top allocation sites on failure. Why not tracemalloc by default: tracing every allocation of the
-  process slows the real-time emulator in it about threefold, it then misses most of its 1 kHz
-  ticks, and the faults it should survive turn into boot timeouts; a block count costs nothing and
-  sees every leaked Python object.
+* memory stays flat: the interpreter's live memory blocks (``sys.getallocatedblocks()``),
+  sampled every :data:`BLOCK_SAMPLE_S` after the warm-up, grow by less than
+  :data:`BLOCK_GROWTH_LIMIT` from the second quarter of the run to the last (medians of each
+  window: growth, not the noise of one sample, nor bounded buffers filling early in the run);
+  with ``--tracemalloc`` also the traced bytes (less than :data:`MEMORY_GROWTH_LIMIT_BYTES`),
+  with the top allocation sites on failure. Why not tracemalloc by default: tracing every
+  allocation of the process slows the real-time emulator in it about threefold, it then misses
+  most of its 1 kHz ticks, and the faults it should survive turn into boot timeouts; a block
+  count costs nothing and sees every leaked Python object.
+
+What a soak may expect of a faulted finger: a finger whose joint is outside its angle window
+(``POSITION_LIMIT``), latched in over-current or over-temperature, or not holding its joint at
+all (stopped, released, in current mode) cannot show an overload: the plunger clutch slips only
+when the drive holds the joint against the outside torque, and a joint that is not held is
+simply back-driven. So before pushing, the overload fault commands the joint to hold a position
+inside its window and waits until it holds there with no fault; a finger latched in a fault that
+a hold cannot clear is not pushed (counted under ``expected refusals`` as ``overload: finger
+latched in a fault``).
 
 It prints the count of each operation and fault survived, and exits 1 if a check failed.
 """
@@ -54,7 +65,8 @@ from host_sdk.errors import (
 )
 from host_sdk.events import EventKind
 from host_sdk.hand import Hand
-from protocol.host import RejectCode
+from host_sdk.state import slot_name
+from protocol.host import FaultBits, RejectCode
 
 log = logging.getLogger("tools.soak")
 
@@ -68,8 +80,20 @@ BLOCK_GROWTH_LIMIT = 50_000
 most 512 bytes: 50,000 is at most ~25 MB, and a leak of one object per command in a ten-minute run
 — about 10,000 commands, several blocks each — exceeds it; bounded histories stay below it)."""
 
-LATENESS_WINDOW = 1_000_000
-"""Samples the emulator's clock keeps of its tick lateness (firmware_sim.runtime.LatenessStats)."""
+BLOCK_SAMPLE_S = 1.0
+"""Wall time between memory-block samples after the warm-up, s (no ``gc.collect`` per sample:
+a collection stalls the real-time emulator in this process; window medians absorb the garbage)."""
+
+HOLD_TIMEOUT_S = 3.0
+"""How long the joint about to be overloaded may take to settle on its hold position, s."""
+
+HOLD_RANGE_DEG = 30.0
+"""The hold position before an overload: the joint's angle clipped to ±this, inside the ±90°
+window (hand-spec §1), so a joint resting beyond its window is brought back first."""
+
+_LATCHED = FaultBits.OVERCURRENT_J0 | FaultBits.OVERCURRENT_J1 | FaultBits.OVERTEMP_J0
+_LATCHED |= FaultBits.OVERTEMP_J1
+"""Faults a hold does not clear (they latch until cooled or reset)."""
 
 WARM_UP_FRACTION = 0.15
 """Share of the run before the memory baseline is taken (caches, first connections, imports)."""
@@ -95,6 +119,17 @@ FAULT_SHARE = 0.12
 """Share of steps that inject a fault rather than send a command."""
 
 
+def window_growth(samples: list[int]) -> int:
+    """Median of the last quarter of ``samples`` minus the median of the second quarter."""
+    n = len(samples)
+    if n < 8:
+        return 0
+    q = n // 4
+    early = sorted(samples[q : 2 * q])
+    late = sorted(samples[n - q :])
+    return late[len(late) // 2] - early[len(early) // 2]
+
+
 class SoakFailure(AssertionError):
     """A soak check failed (the message says which)."""
 
@@ -116,9 +151,8 @@ class SoakReport:
     memory_end_bytes: int = 0
     blocks_baseline: int = 0
     blocks_end: int = 0
-    lateness_samples: int = 0
-    """Tick-lateness samples the emulator's clock recorded after the warm-up: it keeps up to a
-    million of them (one memory block each), a bounded buffer, so they are not counted as growth."""
+    block_samples: list[int] = field(default_factory=list)
+    """Live memory blocks every :data:`BLOCK_SAMPLE_S` after the warm-up."""
     traced: bool = False
     top_growth: list[str] = field(default_factory=list)
     states_received: int = 0
@@ -127,9 +161,9 @@ class SoakReport:
 
     @property
     def block_growth(self) -> int:
-        """Live memory blocks at the end minus after the warm-up, less the emulator's bounded
-        lateness samples."""
-        return self.blocks_end - self.blocks_baseline - self.lateness_samples
+        """Growth of live memory blocks: the median of the last quarter of the samples minus the
+        median of the second quarter (0 with too few samples to tell)."""
+        return window_growth(self.block_samples)
 
     @property
     def memory_growth_bytes(self) -> int:
@@ -172,8 +206,8 @@ class SoakReport:
             f"acks lost: {self.lost_acks}; unmatched replies: {self.unmatched_replies}; "
             f"exceptions escaped: {len(self.escaped)}",
             f"memory blocks: {self.blocks_baseline} after warm-up, {self.blocks_end} at the end "
-            f"({self.blocks_end - self.blocks_baseline:+d}, of which {self.lateness_samples} the "
-            f"emulator's bounded lateness samples: {self.block_growth:+d})",
+            f"({self.blocks_end - self.blocks_baseline:+d}); growth from the 2nd to the last "
+            f"quarter (medians of {len(self.block_samples)} samples): {self.block_growth:+d}",
         ]
         if self.traced:
             lines.append(
@@ -245,7 +279,7 @@ class Soak:
         """Run the mix for ``seconds`` of wall time."""
         rep = self.report
         rep.minutes = seconds / 60
-        late0 = 0
+        next_sample = 0.0
         start = time.monotonic()
         warm_until = start + max(1.0, seconds * WARM_UP_FRACTION)
         baseline_taken = False
@@ -253,12 +287,15 @@ class Soak:
             if not baseline_taken and time.monotonic() >= warm_until:
                 gc.collect()
                 rep.blocks_baseline = sys.getallocatedblocks()
-                late0 = self._lateness_count()
+                next_sample = time.monotonic()
                 if tracemalloc.is_tracing():
                     rep.traced = True
                     rep.memory_baseline_bytes = tracemalloc.get_traced_memory()[0]
                     self._snapshot = tracemalloc.take_snapshot()
                 baseline_taken = True
+            if baseline_taken and time.monotonic() >= next_sample:
+                rep.block_samples.append(sys.getallocatedblocks())
+                next_sample += BLOCK_SAMPLE_S
             if self.rng.random() < FAULT_SHARE:
                 name = self._pick(FAULT_WEIGHTS)
                 self._guarded(name, getattr(self, f"_fault_{name}"), rep.faults)
@@ -278,8 +315,6 @@ class Soak:
         rep.blocks_end = sys.getallocatedblocks()
         if not baseline_taken:
             rep.blocks_baseline = rep.blocks_end
-        else:
-            rep.lateness_samples = min(self._lateness_count() - late0, LATENESS_WINDOW)
         if rep.traced:
             rep.memory_end_bytes = tracemalloc.get_traced_memory()[0]
             if self._snapshot is not None:
@@ -290,10 +325,6 @@ class Soak:
         if lateness is not None:
             rep.lateness = str(lateness)
         return rep
-
-    def _lateness_count(self) -> int:
-        summary = self.emu.hand.lateness()
-        return summary.count if summary is not None else 0
 
     def _pick(self, weights: dict[str, int]) -> str:
         names = list(weights)
@@ -426,6 +457,8 @@ class Soak:
             return
         slot = self.rng.choice(occupied)
         joint = self.rng.randrange(2)
+        if not self._hold_for_overload(slot, joint):
+            return
         # Push away from the nearer hard stop: a joint resting on its stop bears a torque towards
         # it through the stop, not through the clutch, and rightly does not slip.
         angle = self.emu.call(lambda: faults.finger(slot).plant.joints[joint].angle_rad)
@@ -436,6 +469,36 @@ class Soak:
             self._expect(EventKind.OVERLOAD)
         finally:
             faults.external_torque(slot, joint, 0.0)
+
+    def _hold_for_overload(self, slot: int, joint: int) -> bool:
+        """Make the joint hold a position inside its window, with its finger free of faults.
+
+        :returns: False when the finger is latched in a fault a hold does not clear (not pushed;
+            counted as an expected refusal).
+        :raises WaitTimeout: the joint did not settle on its hold (a finding).
+        """
+        finger = slot_name(slot)
+        letters = {"left": "L", "right": "R", "middle": "M"}
+        if finger not in letters or finger not in self.hand.fingers_present:
+            return False
+        name = f"{letters[finger]}{joint}"
+        state = self.hand.state()
+        if state.faults.get(finger, FaultBits.NONE) & _LATCHED:
+            self.report.expected_errors["overload: finger latched in a fault"] += 1
+            return False
+        try:
+            angle = state.joints[name].position_deg
+        except KeyError:  # plugged back in and still booting: nothing to push on yet
+            self.report.expected_errors["overload: finger still booting"] += 1
+            return False
+        target = max(-HOLD_RANGE_DEG, min(HOLD_RANGE_DEG, angle))
+        self.hand.move({name: target}, wait=True, tolerance_deg=1.0, timeout=HOLD_TIMEOUT_S)
+        self.hand.wait_for(
+            lambda s: not s.faults.get(finger, FaultBits.NONE),
+            timeout=HOLD_TIMEOUT_S,
+            what=f"{finger} free of faults before an overload",
+        )
+        return True
 
     def _fault_can_fault(self) -> None:
         faults = self.emu.faults
