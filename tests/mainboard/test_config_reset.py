@@ -70,6 +70,7 @@ def test_a_committed_config_write_sticks_and_config_reset_restores_the_factory_i
     assert _config(host, SLOT)["j0.position.angle_max"] == pytest.approx(200.0)
     refused = _move(host, 30.0)
     assert isinstance(refused, messages.Reject), refused
+    assert f"config reset --slot {SLOT}" in refused.reason  # says why, and what to do
     # reset: the board's own factory image, saved
     reset = host.request(messages.ConfigReset(SLOT, commit=True), timeout_s=2.0)
     assert isinstance(reset, messages.Ack), reset

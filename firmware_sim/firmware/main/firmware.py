@@ -1118,7 +1118,9 @@ class MainBoardFirmware:
                 )
             return (
                 RejectCode.OUT_OF_RANGE,
-                f"slot {slot} refused it: a target outside the finger's configured limits",
+                f"slot {slot} refused it: a target outside the finger's configured limits "
+                f"(see `dorahand config diff`; `dorahand config reset --slot {slot}` restores "
+                "the factory ones)",
             )
         if self.can.node_error_state(slot) is CanErrorState.BUS_OFF:
             why = "its CAN controller went bus-off"
