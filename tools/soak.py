@@ -87,9 +87,10 @@ a collection stalls the real-time emulator in this process; window medians absor
 HOLD_TIMEOUT_S = 3.0
 """How long the joint about to be overloaded may take to settle on its hold position, s."""
 
-HOLD_RANGE_DEG = 30.0
-"""The hold position before an overload: the joint's angle clipped to ±this, inside the ±90°
-window (hand-spec §1), so a joint resting beyond its window is brought back first."""
+HOLD_RANGE_DEG = 80.0
+"""The hold position before an overload: the joint's angle where it is, clipped to ±this, inside
+the ±90° window (hand-spec §1): a joint inside its window holds where it is, one resting beyond
+it is brought back first."""
 
 _LATCHED = FaultBits.OVERCURRENT_J0 | FaultBits.OVERCURRENT_J1 | FaultBits.OVERTEMP_J0
 _LATCHED |= FaultBits.OVERTEMP_J1
@@ -492,7 +493,7 @@ class Soak:
             self.report.expected_errors["overload: finger still booting"] += 1
             return False
         target = max(-HOLD_RANGE_DEG, min(HOLD_RANGE_DEG, angle))
-        self.hand.move({name: target}, wait=True, tolerance_deg=1.0, timeout=HOLD_TIMEOUT_S)
+        self.hand.move({name: target}, wait=True, tolerance_deg=2.0, timeout=HOLD_TIMEOUT_S)
         self.hand.wait_for(
             lambda s: not s.faults.get(finger, FaultBits.NONE),
             timeout=HOLD_TIMEOUT_S,
