@@ -37,6 +37,11 @@ class LatenessStats:
     the whole simulation slipped against the wall clock to stay within its allowed lag.
     ``late_ticks`` counts ticks that started more than :data:`LATE_TICK_S` late. The largest
     lateness since the last :meth:`take_window_max` is kept too (a per-test figure).
+
+    The window is a ring of 64-bit integers allocated whole at construction (512 KiB for the
+    default), so the memory it takes is flat from the first tick: a window of Python ints filling
+    up grew a real-time hand's memory by about 0.5 MiB/s for its first minute (17 such stats, one
+    per periodic task), which long runs' memory checks could not tell from a leak.
     """
 
     def __init__(self, window: int = 65_536) -> None:
