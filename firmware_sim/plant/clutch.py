@@ -10,10 +10,21 @@ which may be one or more grooves from where it started: the joint then sits ``k�
 the drive. Breaking away takes the excess torque for a short while (the plunger climbs the groove's
 flank): see :attr:`PlungerClutchParams.breakaway_impulse_s`.
 
-The seed gives the formula but no F_p, r_c, θ or groove count: the values are assumptions chosen so
-that T_max is about 1.4 × each joint's drive torque at its current limit (the motor must not slip
-its
-own clutch in normal use; a stalled motor at full voltage, far above the limit, can).
+The seed gives the formula but no F_p, r_c, θ or groove count: the values are assumptions, chosen
+from what a grasp at the current limits puts on each coupling (the clutch must not slip in normal
+use) and, for the back-drivable joint 0, what its drive holds before it is back-driven (an outside
+torque must slip the clutch, not turn the gear back):
+
+* joint 1 (self-locking worm): a current-mode close at 400 mA onto the 62 mm cylinder leaves
+  1.58 N·m on the coupling (the 1.26 N·m stall torque plus the impact, which the worm then holds);
+  T_max = 2.1 N·m (1.33 × that, 1.67 × the stall torque);
+* joint 0 (planetary + bevel): the same close at 700/400 mA leaves 4.8 N·m on joint 0 — its own
+  2.72 N·m stall torque plus the distal knuckle's reaction about joint 0, which the gear's static
+  band holds; the drive is back-driven at N·(k_t·i + τ_c)/η_b = 7.24 N·m at 700 mA. T_max =
+  6.1 N·m lies between (1.26 × the grasp, 0.84 × the back-drive torque).
+
+(Before issue 20 they were 3.86 and 1.75 N·m, 1.4 × the stall torques: a grasp at the current
+limits slipped joint 0's clutch about 65 times a second.)
 """
 
 from __future__ import annotations
@@ -54,14 +65,14 @@ class PlungerClutchParams:
 
 
 JOINT0_CLUTCH = PlungerClutchParams(
-    plunger_force_n=120.0, coupling_radius_m=0.011, groove_half_angle_rad=math.radians(20.0)
+    plunger_force_n=190.0, coupling_radius_m=0.011, groove_half_angle_rad=math.radians(20.0)
 )
-"""T_max ≈ 3.86 N·m (assumed 120 N heavy spring plunger at r_c = 11 mm, θ = 20°)."""
+"""T_max ≈ 6.11 N·m (assumed 190 N heavy spring plunger at r_c = 11 mm, θ = 20°)."""
 
 JOINT1_CLUTCH = PlungerClutchParams(
-    plunger_force_n=75.0, coupling_radius_m=0.008, groove_half_angle_rad=math.radians(20.0)
+    plunger_force_n=90.0, coupling_radius_m=0.008, groove_half_angle_rad=math.radians(20.0)
 )
-"""T_max ≈ 1.75 N·m (assumed 75 N spring plunger at r_c = 8 mm, θ = 20°)."""
+"""T_max ≈ 2.11 N·m (assumed 90 N spring plunger at r_c = 8 mm, θ = 20°)."""
 
 
 class PlungerClutch:

@@ -42,6 +42,10 @@ from firmware_sim.plant.thermal import (
 
 HARD_STOP_RAD = math.radians(93.0)
 """Mechanical end stops, just beyond the ±90° range (spec §1; the 3° margin is an assumption)."""
+SEAT_MARGIN_RAD = math.radians(1.0)
+"""The plunger re-seats only in a groove that puts the link at least this far inside its end stops
+(assumption: the stop's rubber and the groove's flank push a link resting on its stop off it into
+the next groove inside), so a re-seated joint is never found resting on a stop."""
 
 
 @dataclass(frozen=True)
@@ -141,7 +145,11 @@ class JointAxis:
     def _drive_velocity(
         self, dt: float, w: float, a_out: float, b_out: float, *, load: float, j: float, b: float
     ) -> float:
-        """New drive speed given the motor's output torque ``a_out − b_out·w_new`` and a load."""
+        """New drive speed given the motor's output torque ``a_out − b_out·w_new`` and a load.
+
+        ``j``, ``b``: the inertia and viscous damping moved (drive plus link while engaged, the
+        drive alone while the clutch slips), lumped at the output.
+        """
         if self._worm:
             eta = self._eta_f
             drive = eta * a_out
@@ -161,14 +169,27 @@ class JointAxis:
                 return 0.0  # self-locked: the worm cannot be turned by the load
             w_new = (j / dt * w + drive - s * res) / (j / dt + eta * b_out + b)
             return 0.0 if w_new * s < 0.0 else w_new
-        m = self._eta_f if a_out * w >= 0.0 else self._inv_eta_b
-        d = j / dt + m * b_out + b
-        w_free = (j / dt * w + m * a_out + load) / d
-        fr = self._fric_drive * m / d
-        if w_free > fr:
-            return w_free - fr
-        if w_free < -fr:
-            return w_free + fr
+        # The gear's efficiency follows the power flow through it: the sign of the motor-side
+        # torque (electromagnetic minus friction) times the *new* speed. Motor driving the load:
+        # the output gets η_f·T_in; the load back-driving the motor: it needs T_in/η_b (textbook
+        # lossy-gear model; seed 3.2.1 gives the gear types only). The motor command does not
+        # decide it: a motor braking at its current limit while the load pushes it back is being
+        # back-driven whatever the bridge does (choosing by the command's sign ran joint 0 away
+        # under 55 % of T_max, issue 20). The net torque is monotone in the new speed, so at most
+        # one of the four (direction, flow) cases is consistent; none means the drive sticks:
+        # the torques lie inside the gear's static band (above the forward stall torque, below
+        # the back-drive torque).
+        jdt = j / dt
+        fric = self._fric_drive
+        for s in (1.0, -1.0):
+            t_in0 = a_out - s * fric
+            for m, motoring in ((self._eta_f, True), (self._inv_eta_b, False)):
+                w_new = (jdt * w + m * t_in0 + load) / (jdt + m * b_out + b)
+                if w_new * s <= 0.0:
+                    continue
+                t_in = t_in0 - b_out * w_new
+                if (t_in * s >= 0.0) is motoring:
+                    return w_new
         return 0.0
 
     def _static_drive_torque(self, a_out: float) -> float:
@@ -279,9 +300,10 @@ class JointAxis:
         pitch = self.clutch.params.groove_pitch_rad
         rel = q - qd
         k = round(rel / pitch)
+        lo, hi = self._qmin + SEAT_MARGIN_RAD, self._qmax - SEAT_MARGIN_RAD
         for kk in (k, k - 1, k + 1):
             q_seat = qd + kk * pitch
-            if self._qmin <= q_seat <= self._qmax:
+            if lo <= q_seat <= hi:
                 self.clutch.seat(kk * pitch)
                 self.angle_rad = q_seat
                 self.velocity_rad_s = wd

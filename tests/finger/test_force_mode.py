@@ -18,7 +18,13 @@ from firmware_sim.plant.contact import SpringObstacle
 from tests.finger.direct_loop import DirectLoop
 
 SETTLE_S = 1.0
-"""Most time from contact to staying within ±5 % of the target, s."""
+"""Most time from contact to staying within the tolerance of the target, s."""
+
+FRICTION_BOUND = {(0, 1.0): 0.07}
+"""Cases where the drive's friction, not the loop, sets the error (else ±5 %, the module's
+precision): 1 N on joint 0 is 0.03 N·m, a fifth of the drive's Coulomb friction at the joint
+(0.14 N·m), and since the gear model takes each direction's efficiency from the power flow
+(issue 20) the joint sticks at +4.6–5.3 % instead of +3.5 %."""
 
 
 def press(joint: int, target_n: float, stiffness: float) -> tuple[list[float], list[float], float]:
@@ -49,9 +55,10 @@ def test_force_mode_settles_without_overshoot(joint: int, target: float, stiffne
     t, f, v_peak = press(joint, target, stiffness)
     contact = next(i for i, x in enumerate(f) if x > 0.1)
     assert max(f) <= 1.10 * target, f"overshoot {max(f) / target - 1:.1%}"
-    outside = [i for i, x in enumerate(f) if abs(x - target) > 0.05 * target]
+    tol = FRICTION_BOUND.get((joint, target), 0.05)
+    outside = [i for i, x in enumerate(f) if abs(x - target) > tol * target]
     settle = t[outside[-1]] - t[contact]
     assert outside[-1] < len(f) - 1 and settle <= SETTLE_S, f"settles {settle:.2f} s after contact"
     tail = f[-300:]
-    assert sum(tail) / len(tail) == pytest.approx(target, rel=0.05)
+    assert sum(tail) / len(tail) == pytest.approx(target, rel=tol)
     assert v_peak <= math.degrees(FORCE_APPROACH_SPEED_RAD_S) * 1.1  # the approach cap

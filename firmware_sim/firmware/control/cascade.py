@@ -60,6 +60,16 @@ FORCE_RATE_FILTER_S = 0.004
 inside the contact's force rise)."""
 
 
+CURRENT_INTEGRAL_LIMIT = 0.25
+"""Most duty the current loop's integral may add to its feed-forward (design parameter). The
+feed-forward carries the nominal voltage equation; the integral only corrects what it misses (the
+winding 35 % above nominal resistance at 90 °C costs about 0.1 duty at the current limit). Clamped
+only to the output range (±2 duty), an integral wound up in a transient (an impact on an end stop
+at speed) sat at 0.6 duty, and integral separation — which drops the term whenever the error leaves
+the 300 mA band — turned it into a self-sustained 3-sample limit cycle of 0.3 A ↔ 1.5 A at stall
+(issue 20)."""
+
+
 class ControlMode(IntEnum):
     """Joint control modes, numbered as in the vendor SDK; ``OFF`` = bridge off (coast)."""
 
@@ -133,7 +143,11 @@ class JointCascade:
             derivative_filter_s=velocity_filter_s,
         )
         self.current = IntegralSeparatedPid(
-            gains.current, dt=dt, output_limits=(-1.0, 1.0), separation=separation
+            gains.current,
+            dt=dt,
+            output_limits=(-1.0, 1.0),
+            separation=separation,
+            integral_limit=CURRENT_INTEGRAL_LIMIT,
         )
         self.force = IntegralSeparatedPid(
             gains.force,
@@ -187,6 +201,18 @@ class JointCascade:
             self.mode = mode
         self.target = target
 
+    def _clamp_holds(self, i_ref: float, velocity: float) -> bool:
+        """While clamped: the joint still runs above half the limit the way the current pushes
+        it, and the velocity loop still asks for less than the target (hysteresis: a joint that
+        stopped on an object gets its target current back at once)."""
+        out = self.velocity.output
+        v_half = 0.5 * self.limits.speed_limit_rad_s
+        if i_ref > 0.0:
+            return velocity > v_half and out < i_ref
+        if i_ref < 0.0:
+            return velocity < -v_half and out > i_ref
+        return False
+
     def update(self, angle: float, velocity: float, current: float, force: float) -> float:
         """One sample from the filtered measurements (rad, rad/s, A, N); returns the duty."""
         mode = self.mode
@@ -215,9 +241,16 @@ class JointCascade:
                     vel.reset()
                 i_ref = vel.update(0.0, velocity)
                 self._clamp = _LIMIT_BRAKE
-            elif velocity > vmax or velocity < -vmax:
+            elif (
+                velocity > vmax
+                or velocity < -vmax
+                or (self._clamp == _SPEED_CLAMP and self._clamp_holds(i_ref, velocity))
+            ):
                 # Speed clamp: the velocity loop takes over (and may brake) while the joint runs
-                # faster than the limit; it never pushes harder than the current target.
+                # faster than the limit, and keeps it until its own output has come back up to
+                # the current target (leaving as soon as the speed dipped under the limit gave
+                # full current again: a 70–78 °/s limit cycle); it never pushes harder than the
+                # current target.
                 if velocity > 0.0:
                     v_lim = vmax
                     vel.set_output_limits(-imax, max(i_ref, 0.0))
@@ -225,7 +258,13 @@ class JointCascade:
                     v_lim = -vmax
                     vel.set_output_limits(min(i_ref, 0.0), imax)
                 if self._clamp != _SPEED_CLAMP:
-                    vel.transfer(i_ref, velocity, velocity)
+                    # Start the velocity loop empty, not at the target current: a joint that
+                    # reaches the limit is still accelerating on full voltage, and an integral
+                    # started at the target (or at the accelerating current) took about a second
+                    # to unwind while the joint ran on to its no-load speed (113 °/s on joint 0,
+                    # 81 °/s on joint 1). From zero the loop brakes at once and its integral
+                    # learns the friction current within a few tens of ms.
+                    vel.transfer(0.0, velocity, velocity)
                 i_ref = vel.update(v_lim, velocity)
                 self._clamp = _SPEED_CLAMP
             else:

@@ -69,6 +69,7 @@ class IntegralSeparatedPid:
         "dead_band",
         "gains",
         "in_band",
+        "integral_limit",
         "into_integral",
         "out_max",
         "out_min",
@@ -88,6 +89,7 @@ class IntegralSeparatedPid:
         separation: bool = True,
         transfer_into_integral: bool = True,
         dead_band: float = 0.0,
+        integral_limit: float = math.inf,
     ) -> None:
         if dt <= 0.0:
             raise ValueError(f"sample period must be positive, got {dt}")
@@ -95,6 +97,8 @@ class IntegralSeparatedPid:
         self.separation = separation
         self.into_integral = transfer_into_integral
         self.dead_band = dead_band
+        self.integral_limit = integral_limit
+        """Most the integral term may contribute (output units), besides the output range."""
         self._dt = dt
         self.out_min, self.out_max = -math.inf, math.inf
         self.set_output_limits(*output_limits)
@@ -192,7 +196,7 @@ class IntegralSeparatedPid:
             # Conditional integration: accumulate unless saturated and pushed further out.
             if not ((u_try >= hi and e > 0.0) or (u_try <= lo and e < 0.0)):
                 integral += e * self._dt
-                span = hi - lo
+                span = min(hi - lo, self.integral_limit)
                 if span < 1e300:  # clamp the integral to the output range
                     i_max = span / ki
                     if integral > i_max:

@@ -90,6 +90,8 @@ FIRMWARE_VERSION = (1, 0, 0)
 """Finger firmware version (major, minor, patch), sent in every HEARTBEAT."""
 
 DT = tuning.SAMPLE_PERIOD_S
+ADC_FULL_SCALE = 1023
+"""Top code of the 10-bit ADC (spec §4): a current reading at 0 or here is clipped."""
 RTKP_RECORD_PERIOD_S = 60.0
 """How often the runtime key parameters are written to flash while running (assumption)."""
 TX_QUEUE_LIMIT = 512
@@ -465,10 +467,12 @@ class FingerFirmware:
         bridge = jr.bridge
         # -- overload: the plunger clutch slipping ----------------------------------------------
         drive: float | None
-        if bridge.driving:
+        if not bridge.driving:
+            drive = 0.0 if jr.worm else None
+        elif 0 < current_code < ADC_FULL_SCALE:
             drive = (jr.duty * self.supply_v - jr.resistance_ohm * i) * jr.inv_emf
         else:
-            drive = 0.0 if jr.worm else None
+            drive = None  # the current is off the ADC's scale: the drive's speed is not known
         event = jr.slip.update(DT, q, w, drive)
         if event:
             self._on_slip(jr, event)
@@ -582,9 +586,11 @@ class FingerFirmware:
             if jr.enabled:
                 jr.resume = (jr.wire_mode, jr.cascade.target)
             jr.released = True
+            # Brake, not coast: the drive comes to rest at once and its motor current keeps it
+            # observable, so the detector can tell when the plunger drops into a groove.
             bridge = self.hal.bridges[j]
             bridge.set_compare(0)
-            bridge.enabled = False
+            bridge.enabled = True
             return
         offset = jr.slip.offset_grooves
         log.warning(
@@ -596,6 +602,8 @@ class FingerFirmware:
         )
         self._set_fault(_OVERLOAD[j], False)
         jr.released = False
+        if not jr.enabled:
+            self.hal.bridges[j].enabled = False  # it was coasting before the slip: coast again
         resume, jr.resume = jr.resume, None
         jr.tracker.reset(jr.angle)
         if resume is not None and self.motion_allowed:

@@ -11,15 +11,24 @@ All checks run once per 1 kHz sample on the firmware's own measurements.
   limit falls linearly to 30 % at 90 °C; at 90 °C the motor stops and the fault latches until the
   winding is below 60 °C (assumptions; the seed only says a temperature sensor protects the motor,
   3.1.2.1).
-* **Overload** (:class:`SlipDetector`): the plunger clutch slipping (seed 3.2.1). There is no
-  second encoder on the drive side, so the board infers the drive's speed from its motor's voltage
-  equation, ``ω_m = (V − R(T)·i)/k_e`` (the worm cannot be back-driven, so with the bridge off its
-  drive is known to stand still), and compares it with the joint speed the Hall sensor gives. A
-  joint running away from its drive by more than 40 °/s for 3 samples, or accelerating faster than
-  the engaged drive train physically can (800 rad/s²: the drive's reflected inertia limits an
-  engaged joint to a few hundred), has slipped. Once the joint has been still for 20 ms the plunger
-  has re-seated; the joint's travel since the slip, rounded to whole grooves, is the new offset
-  between joint and drive.
+* **Overload** (:class:`SlipDetector`): the plunger clutch slipping (seed 3.2.1), detected from
+  the clutch's own state: the angle between the joint and its drive. While the clutch is engaged
+  that angle is a whole number of grooves; when the plunger leaves its groove it changes, fast.
+  There is no second encoder on the drive side, so the board tracks the drive's angle from its
+  motor's voltage equation, ``ω_m = (V − R(T)·i)/k_e`` integrated over the samples (a worm with
+  its bridge off stands still: it cannot be back-driven), and re-anchors it slowly to the joint
+  while engaged (``anchor_time_s``: the estimate's drift is far below a slip's speed). The joint
+  more than ``slip_angle_rad`` away from its groove for ``slip_samples`` samples has slipped: the
+  board reports it once, and brakes the motor (bridge on, 0 V) so that the drive comes to rest and
+  stays observable. The plunger has re-seated when the joint sits within ``seat_tolerance_rad`` of
+  a groove, moving with the drive, for ``reseat_samples`` samples, off its end stops (resting on a
+  stop, the joint can sit at a groove's angle with the plunger still on the land). The new offset
+  (whole grooves) is kept. A back-drivable joint 0 with its bridge off (coasting) gives no drive
+  speed; there a slip is an acceleration the engaged train cannot have (the drive's reflected
+  inertia caps it at a few hundred rad/s² below T_max, a free link reaches about 20,000), away
+  from the end stops, where an impact decelerates any joint that fast.
+  One slip gives one slip event and one re-seat event, however long the overload lasts: the event
+  semantics the main board's Overload events (and the soak's overload injections) rely on.
 """
 
 from __future__ import annotations
@@ -38,11 +47,21 @@ class ProtectionLimits:
     stop_c: float = 90.0
     derate_floor: float = 0.3
     temperature_reset_c: float = 60.0
-    slip_speed_rad_s: float = math.radians(40.0)
-    slip_acceleration_rad_s2: float = 800.0
-    slip_samples: int = 3
+    slip_angle_rad: float = math.radians(2.0)
+    """About an eighth of the 15° groove pitch: far above the drive estimate's error and the Hall
+    sensor's (≤ 0.1° each), and what a slipping link covers in about a millisecond."""
+    slip_samples: int = 2
+    slip_acceleration_rad_s2: float = 2000.0
+    """Where the drive's speed is not known (joint 0 coasting, a current off the ADC's scale):
+    an engaged train below T_max stays under ~270 rad/s²; a free link accelerates at about
+    T_max/J_link ≈ 20,000 rad/s²."""
+    anchor_time_s: float = 0.5
+    """Time constant of the drive estimate's re-anchoring to the joint while engaged."""
+    seat_tolerance_rad: float = math.radians(1.0)
     reseat_speed_rad_s: float = math.radians(3.0)
     reseat_samples: int = 20
+    end_stop_zone_rad: float = math.radians(92.5)
+    """Beyond this the joint rests on (or is at) its mechanical end stop (±93°, plant)."""
 
 
 class OverCurrentTrip:
@@ -112,12 +131,15 @@ class ThermalGuard:
 
 
 class SlipDetector:
-    """Overload (clutch slip) detection and re-seat tracking for one joint."""
+    """Overload (clutch slip) detection and re-seat tracking for one joint (see the module
+    docstring): a model of the clutch's state from the joint angle and the drive's estimate."""
 
     __slots__ = (
         "_count",
+        "_drive_speed",
         "_last_velocity",
         "_still",
+        "drive_rad",
         "limits",
         "offset_grooves",
         "pitch_rad",
@@ -130,10 +152,15 @@ class SlipDetector:
         self.pitch_rad = groove_pitch_rad
         self.slipping = False
         self.offset_grooves = 0
+        """Grooves between joint and drive since power-up (the joint ahead in +q: positive)."""
         self.slip_angle_rad = 0.0
+        """Joint angle where the last slip began, rad."""
+        self.drive_rad: float | None = None
+        """The drive's angle (joint side, rad; same origin as the joint at power-up)."""
         self._count = 0
         self._still = 0
         self._last_velocity = 0.0
+        self._drive_speed = 0.0
 
     def update(
         self, dt: float, angle_rad: float, velocity_rad_s: float, drive_speed_rad_s: float | None
@@ -144,31 +171,62 @@ class SlipDetector:
         it cannot be known (a back-drivable drive with its bridge off).
         """
         lim = self.limits
+        if drive_speed_rad_s is not None:
+            self._drive_speed = drive_speed_rad_s
+        elif not self.slipping:
+            self._drive_speed = 0.0
         accel = (velocity_rad_s - self._last_velocity) / dt
         self._last_velocity = velocity_rad_s
+        offset = self.offset_grooves * self.pitch_rad
+        at_stop = angle_rad > lim.end_stop_zone_rad or angle_rad < -lim.end_stop_zone_rad
+        drive = self.drive_rad
+        if drive is None:
+            drive = angle_rad - offset
         if not self.slipping:
-            away = (
-                drive_speed_rad_s is not None
-                and abs(velocity_rad_s - drive_speed_rad_s) > lim.slip_speed_rad_s
-            )
-            if away or abs(accel) > lim.slip_acceleration_rad_s2:
+            if drive_speed_rad_s is None:
+                # Not observable (a coasting back-drivable drive, a current off the ADC's
+                # scale): the drive goes with the joint unless the joint accelerates as no
+                # engaged train can (an impact on an end stop aside).
+                a_max = lim.slip_acceleration_rad_s2
+                if at_stop or -a_max <= accel <= a_max:
+                    drive = angle_rad - offset
+            else:
+                drive += drive_speed_rad_s * dt
+            err = angle_rad - offset - drive
+            off = err > lim.slip_angle_rad or err < -lim.slip_angle_rad
+            if not off:
+                drive += err * (dt / lim.anchor_time_s)
+            self.drive_rad = drive
+            if off:
                 self._count += 1
                 if self._count >= lim.slip_samples:
                     self.slipping = True
                     self._count = 0
                     self._still = 0
-                    # The slip began a few samples ago, at about this angle minus its travel.
-                    self.slip_angle_rad = angle_rad - velocity_rad_s * dt * lim.slip_samples
+                    self.slip_angle_rad = angle_rad
                     return 1
             else:
                 self._count = 0
             return 0
-        if abs(velocity_rad_s) < lim.reseat_speed_rad_s:
+        if drive_speed_rad_s is None:
+            drive_speed_rad_s = self._drive_speed  # e.g. a braking current off the ADC's scale
+        drive += drive_speed_rad_s * dt
+        self.drive_rad = drive
+        rel = angle_rad - drive
+        k = round(rel / self.pitch_rad)
+        dev = rel - k * self.pitch_rad
+        moving = velocity_rad_s - drive_speed_rad_s
+        if (
+            -lim.seat_tolerance_rad < dev < lim.seat_tolerance_rad
+            and -lim.reseat_speed_rad_s < moving < lim.reseat_speed_rad_s
+            and not at_stop
+        ):
             self._still += 1
             if self._still >= lim.reseat_samples:
                 self.slipping = False
-                travel = angle_rad - self.slip_angle_rad
-                self.offset_grooves += round(travel / self.pitch_rad)
+                self._still = 0
+                self.offset_grooves = k
+                self.drive_rad = angle_rad - k * self.pitch_rad
                 return -1
         else:
             self._still = 0

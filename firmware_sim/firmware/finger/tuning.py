@@ -7,8 +7,9 @@ calibration (the vendor's values are not public; these were tuned on the plant i
 a position loop of 8 /s, a current loop that corrects the feed-forward, and a force loop
 (kp 0.4 (rad/s)/N, ki 0.05, kd 0.01 rad/N on the filtered force rate, output capped at the
 20 °/s approach speed; tuned on 5 and 10 kN/m obstacles, see docs/finger.md).
-Integral bands: 2° (position), 120 °/s (velocity: wider than the speed limit, so that a joint
-pushed back under load still gets its integral), 300 mA (current), 1 N (force).
+Integral bands: 2° (position), 250 °/s (velocity: wider than the speed limit plus a back-driven
+joint's speed, so that a joint pushed back under load still gets its integral), 300 mA (current),
+1 N (force).
 """
 
 from __future__ import annotations
@@ -68,6 +69,12 @@ DATASHEETS = (
 checks)."""
 
 VELOCITY_BANDWIDTH_RAD_S = 40.0
+VELOCITY_I_BAND_DPS = 250.0
+"""Velocity loop integral band, °/s (design parameter): wider than the largest error a joint under
+load can show — a position loop asking for the 100 °/s ceiling while an outside torque back-drives
+the joint at up to about 150 °/s. At 120 °/s such a joint lost its integral and the P term alone
+(0.23 A per rad/s on joint 0) settled at about 0.55 A, short of the 700 mA limit, so joint 0 was
+back-driven by 5.5 N·m that the drive holds at 700 mA (issue 20)."""
 
 FACTORY_PWM_PERIOD = 5000
 """PWM timer period in counts (vendor default)."""
@@ -84,7 +91,9 @@ def factory_gains(joint: int) -> CascadeGains:
     r_over_v = m.resistance_ohm / MOTOR_SUPPLY_V
     return CascadeGains(
         position=PidGains(kp=15.0, ki=10.0, kd=0.0, integral_band=math.radians(2.0)),
-        velocity=PidGains(kp=kpv, ki=4.0 * kpv, kd=0.0, integral_band=math.radians(120.0)),
+        velocity=PidGains(
+            kp=kpv, ki=4.0 * kpv, kd=0.0, integral_band=math.radians(VELOCITY_I_BAND_DPS)
+        ),
         current=PidGains(kp=0.5 * r_over_v, ki=200.0 * r_over_v, integral_band=0.300),
         force=PidGains(kp=0.4, ki=0.05, kd=0.01, integral_band=1.0),
     )
