@@ -16,12 +16,13 @@ use) and, for the back-drivable joint 0, what its drive holds before it is back-
 torque must slip the clutch, not turn the gear back):
 
 * joint 1 (self-locking worm): a current-mode close at 400 mA onto the 62 mm cylinder leaves
-  1.58 N·m on the coupling (the 1.26 N·m stall torque plus the impact, which the worm then holds);
-  T_max = 2.1 N·m (1.33 × that, 1.67 × the stall torque);
-* joint 0 (planetary + bevel): the same close at 700/400 mA leaves 4.8 N·m on joint 0 — its own
-  2.72 N·m stall torque plus the distal knuckle's reaction about joint 0, which the gear's static
-  band holds; the drive is back-driven at N·(k_t·i + τ_c)/η_b = 7.24 N·m at 700 mA. T_max =
-  6.1 N·m lies between (1.26 × the grasp, 0.84 × the back-drive torque).
+  1.6–1.7 N·m on the coupling (the 1.26 N·m stall torque plus the impact, which the worm then
+  holds); T_max = 2.1 N·m (1.25 × that, 1.67 × the stall torque);
+* joint 0 (planetary + bevel): the same close at 700/400 mA leaves 6.0–6.2 N·m on joint 0: its
+  own push (up to its 2.72 N·m stall torque) plus the distal knuckle's reaction about joint 0
+  (2.3 × joint 1's torque with this object), which the gear's static band holds; the drive is
+  back-driven at N·(k_t·i + τ_c)/η_b = 8.5 N·m at 700 mA. T_max = 7.4 N·m lies between (1.2 × the
+  grasp, 0.87 × the back-drive torque).
 
 (Before issue 20 they were 3.86 and 1.75 N·m, 1.4 × the stall torques: a grasp at the current
 limits slipped joint 0's clutch about 65 times a second.)
@@ -65,9 +66,9 @@ class PlungerClutchParams:
 
 
 JOINT0_CLUTCH = PlungerClutchParams(
-    plunger_force_n=190.0, coupling_radius_m=0.011, groove_half_angle_rad=math.radians(20.0)
+    plunger_force_n=230.0, coupling_radius_m=0.011, groove_half_angle_rad=math.radians(20.0)
 )
-"""T_max ≈ 6.11 N·m (assumed 190 N heavy spring plunger at r_c = 11 mm, θ = 20°)."""
+"""T_max ≈ 7.40 N·m (assumed 230 N heavy spring plunger at r_c = 11 mm, θ = 20°)."""
 
 JOINT1_CLUTCH = PlungerClutchParams(
     plunger_force_n=90.0, coupling_radius_m=0.008, groove_half_angle_rad=math.radians(20.0)

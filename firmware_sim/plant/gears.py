@@ -29,14 +29,16 @@ class PlanetaryBevelGear:
 
     ``forward_efficiency``: output power / input power when the motor drives (0.73 for a three-stage
     planetary × 0.92 for the bevel pair = 0.67, assumption). ``backward_efficiency``: motor power /
-    output power when the load drives the motor (assumption, a little lower, as usual for
-    planetaries).
+    output power when the load drives the motor: 0.51 = 2 − 1/η_f, the textbook value for a
+    train whose tooth friction costs the same torque in either direction (it was 0.60 before
+    issue 20). Between the forward stall torque ``N·η_f·τ_m`` and the back-drive torque
+    ``N·τ_m/η_b`` (1/(η_f·η_b) = 2.9 × apart) the gear holds any load still.
     """
 
     planetary_ratio: float = 120.0
     bevel_ratio: float = 4.0
     forward_efficiency: float = 0.67
-    backward_efficiency: float = 0.60
+    backward_efficiency: float = 0.51
 
     self_locking = False
 

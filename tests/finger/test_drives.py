@@ -1,0 +1,86 @@
+"""Drives under load (issue 20), in virtual time through the host link and the fault API.
+
+What a robotics engineer expects of these drives (seed 3.2.1; hand-spec §2), each checked on the
+whole emulated hand (:mod:`tools.characterize.drives`, the same experiments the characterization
+reports):
+
+* an outside torque below the clutch's T_max is held — joint 0 by its gear's static band (it gives
+  a few degrees while its current loop comes up, and a load above its stall torque stays where it
+  left the joint), joint 1 by its self-locking worm — and nothing is reported;
+* above T_max the plunger slips: exactly one Overload event and one raise and one clear of the
+  joint's OVERLOAD flag per real slip, the event within 10 ms of the plunger leaving its groove,
+  and the joint back at its target once the torque is gone;
+* a current-limited drive stalls at its documented stall torque N·η_f·(k_t·i − τ_c), ±5 %;
+* a current-mode grasp of the 62 mm cylinder at the current limits leaves every clutch seated;
+* a coasting joint 0, or one back-driven into its end stop below T_max, reports nothing.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from tools.characterize import drives
+
+HOLD_DEFLECTION_DEG = {
+    ("step", 0): 12.0,
+    ("ramp", 0): 5.0,
+    ("step", 1): 0.1,
+    ("ramp", 1): 0.1,
+}
+"""Most a held joint gives under 0.97 × T_max (measured: joint 0 9.9° for a step, 4.0° for a
+0.5 s ramp, while the current loop comes up against the drive's reflected inertia of 0.023 kg·m²;
+joint 1's worm 0.04°, the Hall sensor's noise)."""
+
+LATENCY_MS = 10.0
+"""Overload reported within 10 ms of the slip (docs/finger.md: "within a few ms")."""
+
+
+@pytest.mark.parametrize("profile", ["step", "ramp"])
+@pytest.mark.parametrize("fraction", [0.5, 0.9, 0.97])
+@pytest.mark.parametrize("joint", [0, 1])
+def test_a_torque_below_t_max_is_held_without_an_event(
+    joint: int, fraction: float, profile: str
+) -> None:
+    r = drives.hold_under_torque(joint, fraction, profile, push_s=0.6)
+    assert r.slips == 0 and r.overload_events == 0, r
+    assert r.max_deflection_deg <= HOLD_DEFLECTION_DEG[(profile, joint)], r
+
+
+@pytest.mark.parametrize("fraction", [1.03, 1.4])
+@pytest.mark.parametrize("joint", [0, 1])
+def test_an_overload_gives_one_event_per_slip_and_recovers(joint: int, fraction: float) -> None:
+    r = drives.overload(joint, fraction)
+    assert r.slips == 1, r
+    assert (r.overload_events, r.flag_raised, r.flag_cleared) == (1, 1, 1), r
+    assert r.latency_ms < LATENCY_MS, r
+    assert r.return_error_deg <= 0.1, r  # the spec's ±0.1°, on the joint's own Hall sensor
+
+
+def test_a_strong_overload_is_reported_within_10_ms_of_being_applied() -> None:
+    r = drives.overload(0, 1.4)
+    assert r.release_after_ms + r.latency_ms < LATENCY_MS, r
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_a_current_limited_drive_stalls_at_its_stall_torque(joint: int) -> None:
+    current = drives.CURRENT_LIMIT_MA[joint]
+    tau = drives.stall_torque(joint, current)
+    assert drives.advance_against(joint, current, 0.95 * tau) > 5.0  # below: it closes
+    assert abs(drives.advance_against(joint, current, 1.05 * tau)) < 0.1  # above: it stalls
+
+
+def test_a_cylinder_grasp_at_the_current_limits_leaves_every_clutch_seated() -> None:
+    r = drives.cylinder_grasp(*drives.CURRENT_LIMIT_MA)
+    assert r.slips == 0 and r.overload_events == 0, r
+    for proximal, distal in r.module_forces_n:
+        assert proximal > 5.0 and distal > 5.0, r  # and it does grasp
+
+
+def test_a_coasting_joint_pushed_into_its_end_stop_reports_nothing() -> None:
+    assert drives.coasting_push(0.5) == (0, 0)
+
+
+def test_a_joint_back_driven_into_its_end_stop_below_t_max_reports_nothing() -> None:
+    events, slips, angle = drives.backdriven_into_stop(0.9, 150.0)
+    assert (events, slips) == (0, 0)
+    assert angle < -90.0  # it was back-driven all the way (150 mA holds far less than 0.9 T_max)
