@@ -134,7 +134,7 @@ def test_a_torque_below_t_max_is_held_without_an_event(
             )
             assert worst <= MAX_DEFLECTION_DEG[joint], f"{fraction}×T_max: {worst:.2f}°"
             held.wait_for(
-                lambda s: abs(s.joints[name].position_deg - HOLD_DEG) < 0.3, 4.0, f"{name} back"
+                lambda s: abs(s.joints[name].position_deg - HOLD_DEG) < 0.3, 20.0, f"{name} back"
             )
         time.sleep(0.1)
         assert events.overloads(joint) == [], events.items
@@ -160,7 +160,7 @@ def test_an_overload_gives_one_event_per_slip(
         finally:
             sim.external_torque(SLOT, joint, 0.0)
         held.wait_for(
-            lambda s: abs(s.joints[name].position_deg - HOLD_DEG) < 0.3, 8.0, f"{name} back"
+            lambda s: abs(s.joints[name].position_deg - HOLD_DEG) < 0.3, 20.0, f"{name} back"
         )
         back = mean_positions(held, [name])[name]
         time.sleep(0.3)
@@ -191,12 +191,23 @@ def test_a_current_limited_joint_stalls_at_its_stall_torque(hand, sim, joint: in
             time.sleep(0.3)
             start = mean_positions(hand, [name], 5)[name]
             hand.set_current({name: current})
-            time.sleep(1.0)
-            moved[fraction] = mean_positions(hand, [name], 5)[name] - start
+            moved[fraction] = _after_device_time(hand, name, 1.0) - start
         finally:
             sim.external_torque(SLOT, joint, 0.0)
     assert moved[0.95] > 5.0, moved  # below its stall torque it closes …
     assert abs(moved[1.05]) < 0.3, moved  # … above it, it stalls (and is not pushed back)
+
+
+def _after_device_time(hand: Hand, name: str, seconds: float) -> float:
+    """The joint's reported angle once ``seconds`` of the hand's own time have passed (an
+    emulator that falls behind the wall clock still runs the whole second)."""
+    t0: float | None = None
+    for s in hand.states(timeout=10.0 * seconds):
+        if t0 is None:
+            t0 = s.timestamp_s
+        elif s.timestamp_s - t0 >= seconds:
+            return s.joints[name].position_deg
+    raise AssertionError(f"no state {seconds} s of device time later")
 
 
 def test_a_cylinder_grasp_at_the_current_limits_reports_no_overload(hand, sim) -> None:

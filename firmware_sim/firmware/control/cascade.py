@@ -292,6 +292,17 @@ class JointCascade:
             else:
                 v_ref = self.target
             v_ref = -vmax if v_ref < -vmax else (vmax if v_ref > vmax else v_ref)
+            if mode is not ControlMode.POSITION:
+                # Approach a soft limit as the position loop would approach a target there:
+                # cutting the speed only once past it let the joint brake to rest 0.7° (joint 0)
+                # and 1.5° (joint 1) beyond ±90° (issue 20).
+                k = self.position.gains.kp
+                v_hi = k * (lim.soft_max_rad - angle)
+                v_lo = k * (lim.soft_min_rad - angle)
+                if v_ref > v_hi:
+                    v_ref = v_hi if v_hi > 0.0 else 0.0
+                elif v_ref < v_lo:
+                    v_ref = v_lo if v_lo < 0.0 else 0.0
             if (hi_out and v_ref > 0.0) or (lo_out and v_ref < 0.0):
                 v_ref = 0.0
             self.velocity_ref = v_ref
