@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
 
         write_plots(results, IMG_DIR)
     args.out.write_text(render(results), encoding="utf-8")
-    failed = [f.name for f in results.figures if not f.passed]
+    failed = [f.name for f in results.figures if f.passed is False]
     n = len(results.figures)
     print(f"wrote {args.out}: {n} figures, {len(failed)} failing", file=sys.stderr)
     for name in failed:

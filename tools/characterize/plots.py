@@ -78,6 +78,6 @@ def write_plots(res: Results, out: Path) -> list[Path]:
     axes[0].set_ylabel("force (N)")
     fig.colorbar(im, ax=axes, label="force error (%)")
     paths.append(out / "char_modules.png")
-    fig.savefig(paths[-1], dpi=100, metadata=_META)
+    fig.savefig(paths[-1], dpi=100, metadata=_META, bbox_inches="tight")
     plt.close(fig)
     return paths

@@ -84,7 +84,8 @@ class Figure:
     """The claimed value and where it is claimed (the seed's section, or our doc)."""
     measured: str
     method: str
-    passed: bool
+    passed: bool | None
+    """None: not measured by this tool (the row says where it is)."""
     source: str = "seed"
     """``seed`` (the seed / hand-spec), ``ours`` (our docs), ``design`` (a design parameter)."""
 
@@ -320,7 +321,7 @@ def measure(progress: Callable[[str], None] | None = None) -> Results:
         "≈ 1.5 % in 10 min (hand-spec §3)",
         "not measured here (600 s of virtual time); tests/finger/test_tactile.py measures it",
         "—",
-        True,
+        None,
     )
     return res
 
@@ -344,7 +345,7 @@ def render(res: Results) -> str:
         "| --- | --- | --- | --- | --- | --- |",
     ]
     for f in res.figures:
-        verdict = "pass" if f.passed else "**FAIL**"
+        verdict = "not measured" if f.passed is None else ("pass" if f.passed else "**FAIL**")
         lines.append(
             f"| {f.name} | {f.claim} | {f.measured} | {f.method} | {f.source} | {verdict} |"
         )
