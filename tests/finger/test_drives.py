@@ -22,14 +22,15 @@ import pytest
 from tools.characterize import drives
 
 HOLD_DEFLECTION_DEG = {
-    ("step", 0): 12.0,
+    ("step", 0): 16.0,
     ("ramp", 0): 5.0,
     ("step", 1): 0.1,
     ("ramp", 1): 0.1,
 }
-"""Most a held joint gives under 0.97 × T_max (measured: joint 0 9.9° for a step, 4.0° for a
-0.5 s ramp, while the current loop comes up against the drive's reflected inertia of 0.023 kg·m²;
-joint 1's worm 0.04°, the Hall sensor's noise)."""
+"""Most a held joint gives under 0.97 × T_max (measured: joint 0 14.3° for a step, while its
+current comes up to the 700 mA limit, which the duty window never lets it pass, and the 0.023 kg·m²
+reflected inertia is braked by the 1.3 N·m between the load and the 8.5 N·m back-drive torque; a
+0.5 s ramp gives the loop time; joint 1's worm 0.04°, the Hall sensor's noise)."""
 
 LATENCY_MS = 10.0
 """Overload reported within 10 ms of the slip (docs/finger.md: "within a few ms")."""

@@ -60,13 +60,6 @@ FORCE_RATE_FILTER_S = 0.004
 inside the contact's force rise)."""
 
 
-EMF_FEEDFORWARD_FILTER_S = 0.004
-"""Low-pass on the measured speed in the back-EMF feed-forward, s (design parameter). The α-β
-speed from 0.01° Hall counts carries about ±1 °/s of noise, which the feed-forward (k_e·N: 6 and
-8.25 V per rad/s) turned into ±20–45 mA of current ripple at stall; through the gear's static band
-(a peak advances the joint, a trough cannot pull it back) that ripple ratcheted a current-limited
-joint past its stall torque (issue 20). 4 ms is well inside the speed loop's 25 ms time constant."""
-
 CURRENT_INTEGRAL_LIMIT = 0.25
 """Most duty the current loop's integral may add to its feed-forward (design parameter). The
 feed-forward carries the nominal voltage equation; the integral only corrects what it misses (the
@@ -169,8 +162,6 @@ class JointCascade:
         self.velocity_ref = 0.0
         self.current_ref = 0.0
         self.duty = 0.0
-        self._ff_velocity = 0.0
-        self._ff_alpha = dt / (EMF_FEEDFORWARD_FILTER_S + dt)
         self.limit_hits = 0
         self._at_limit = False
         self._clamp = _NO_CLAMP
@@ -317,10 +308,20 @@ class JointCascade:
         self.current_limited = limited or self.velocity.saturated
         self.current_ref = i_ref
         cur = self.current
-        w_ff = self._ff_velocity + (velocity - self._ff_velocity) * self._ff_alpha
-        self._ff_velocity = w_ff
-        ff = (self.emf_v_per_rad_s * w_ff + self.resistance_ohm * i_ref) / self.supply_v
-        cur.out_min, cur.out_max = -1.0 - ff, 1.0 - ff
+        emf = self.emf_v_per_rad_s * velocity
+        v = self.supply_v
+        ff = (emf + self.resistance_ohm * i_ref) / v
+        # The current limit in every bridge state: the duty stays inside the window whose
+        # voltage drives at most ±imax through the winding at the present back-EMF, whatever the
+        # PI asks in a transient (it overshot the limit by 7 % on a load step). With the joint
+        # back-driven, the window's lower edge is negative: the bridge goes towards the load to
+        # hold the current, until the back-EMF exceeds the supply (then no bridge state can).
+        r_i = self.resistance_ohm * imax
+        d_lo = max(-1.0, (emf - r_i) / v)
+        d_hi = min(1.0, (emf + r_i) / v)
+        if d_lo > d_hi:
+            d_lo = d_hi = -1.0 if emf < 0.0 else 1.0
+        cur.out_min, cur.out_max = d_lo - ff, d_hi - ff
         duty = cur.update(i_ref, current) + ff
-        self.duty = -1.0 if duty < -1.0 else (1.0 if duty > 1.0 else duty)
+        self.duty = d_lo if duty < d_lo else (d_hi if duty > d_hi else duty)
         return self.duty

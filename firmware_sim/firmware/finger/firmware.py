@@ -535,6 +535,7 @@ class FingerFirmware:
             jr.resistance_ohm = tuning.DATASHEETS[j].resistance_ohm * (
                 1.0 + tuning.COPPER_TEMPERATURE_COEFFICIENT * (t - 20.0)
             )
+            jr.cascade.resistance_ohm = jr.resistance_ohm  # feed-forward and current window
             self.rtkp.note_temperature(j, t)
             if jr.thermal.check(t):
                 self._trip(jr, _OVER_TEMPERATURE[j], f"over-temperature ({t:.1f} °C)")
