@@ -85,3 +85,27 @@ def test_a_joint_back_driven_into_its_end_stop_below_t_max_reports_nothing() -> 
     events, slips, angle = drives.backdriven_into_stop(0.9, 150.0)
     assert (events, slips) == (0, 0)
     assert angle < -90.0  # it was back-driven all the way (150 mA holds far less than 0.9 T_max)
+
+
+def test_a_joint_placed_by_a_fixture_is_not_an_overload_and_stays_controllable() -> None:
+    """The HIL plugin puts the joints back at 0° between tests (``FingerPlant.set_joint_angle``):
+    a jump no slip can make. It must neither report an overload nor leave the joint released,
+    nor open the bridge to full voltage (the slot's 1.5 A switch would trip)."""
+    from protocol.host import JointMode, messages
+    from tools.characterize.rig import Rig
+
+    with Rig(1) as rig:
+        rig.command({(1, j): (JointMode.POSITION, 20.0) for j in (0, 1)})
+        rig.run(1.0)
+        rig.clear()
+        board = rig.faults.finger(1)
+        assert board is not None
+        plant = board.plant
+        for j in (0, 1):
+            plant.set_joint_angle(j, 0.0)
+        rig.run(0.5)
+        assert rig.take(messages.Overload) == []
+        rig.command({(1, j): (JointMode.POSITION, 30.0) for j in (0, 1)})
+        rig.run(1.0)
+        for js in rig.finger_state(1).joints:
+            assert abs(js.position_deg - 30.0) <= 0.1

@@ -308,9 +308,12 @@ class JointCascade:
         self.current_limited = limited or self.velocity.saturated
         self.current_ref = i_ref
         cur = self.current
-        emf = self.emf_v_per_rad_s * velocity
         v = self.supply_v
-        ff = (emf + self.resistance_ohm * i_ref) / v
+        ff = (self.emf_v_per_rad_s * velocity + self.resistance_ohm * i_ref) / v
+        # The window's back-EMF from the motor's own voltage equation (the last duty and the
+        # current it drove), not from the Hall speed: a glitch of the speed (a joint placed by a
+        # test fixture reads as hundreds of rad/s) must not open it to full voltage.
+        emf = self.duty * v - self.resistance_ohm * current
         # The current limit in every bridge state: the duty stays inside the window whose
         # voltage drives at most ±imax through the winding at the present back-EMF, whatever the
         # PI asks in a transient (it overshot the limit by 7 % on a load step). With the joint

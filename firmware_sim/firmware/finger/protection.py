@@ -60,6 +60,13 @@ class ProtectionLimits:
     seat_tolerance_rad: float = math.radians(1.0)
     reseat_speed_rad_s: float = math.radians(3.0)
     reseat_samples: int = 20
+    sensor_jump_rad: float = math.radians(5.0)
+    sensor_jump_from_rad: float = math.radians(0.5)
+    """An engaged joint that moved less than ``sensor_jump_from_rad`` in the sample before and then
+    jumps by more than ``sensor_jump_rad`` in one sample has not slipped (a slip accelerates: its
+    first millisecond covers about 1°, the next ones 3°, 5°, …, and it is detected at 2°): the
+    sensor or a test fixture placed the joint (``FingerPlant.set_joint_angle``), and the drive
+    estimate re-anchors."""
     end_stop_zone_rad: float = math.radians(92.5)
     """Beyond this the joint rests on (or is at) its mechanical end stop (±93°, plant)."""
 
@@ -137,6 +144,8 @@ class SlipDetector:
     __slots__ = (
         "_count",
         "_drive_speed",
+        "_last_angle",
+        "_last_jump",
         "_last_velocity",
         "_still",
         "drive_rad",
@@ -160,6 +169,8 @@ class SlipDetector:
         self._count = 0
         self._still = 0
         self._last_velocity = 0.0
+        self._last_angle = 0.0
+        self._last_jump = 0.0
         self._drive_speed = 0.0
 
     def update(
@@ -180,8 +191,16 @@ class SlipDetector:
         offset = self.offset_grooves * self.pitch_rad
         at_stop = angle_rad > lim.end_stop_zone_rad or angle_rad < -lim.end_stop_zone_rad
         drive = self.drive_rad
-        if drive is None:
-            drive = angle_rad - offset
+        jump = angle_rad - self._last_angle
+        still_before = -lim.sensor_jump_from_rad < self._last_jump < lim.sensor_jump_from_rad
+        self._last_angle = angle_rad
+        self._last_jump = jump
+        if drive is None or (
+            not self.slipping
+            and still_before
+            and (jump > lim.sensor_jump_rad or jump < -lim.sensor_jump_rad)
+        ):
+            drive = angle_rad - offset  # a jump no slip can make: re-anchor, do not count it
         if not self.slipping:
             if drive_speed_rad_s is None:
                 # Not observable (a coasting back-drivable drive, a current off the ADC's
