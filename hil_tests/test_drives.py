@@ -36,7 +36,7 @@ HOLD = {"R0": HOLD_DEG, "R1": HOLD_DEG}
 CURRENT_LIMIT_MA = {0: 700.0, 1: 400.0}
 """The vendor's current limits (hand-spec §2)."""
 MAX_DEFLECTION_DEG = {0: 16.0, 1: 0.15}
-"""Most a held joint gives under 0.97 × T_max, reported angle (virtual time measures 10.6° for
+"""Most a held joint gives under 0.97 × T_max, reported angle (virtual time measures 9.2° for
 joint 0's step, while its current comes up to the 700 mA limit against 0.023 kg·m² of reflected
 inertia, and 0.04° for joint 1's worm; the stream's 0.01° steps and one report of lag added)."""
 RAMP_S = 0.5

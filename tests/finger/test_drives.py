@@ -27,7 +27,7 @@ HOLD_DEFLECTION_DEG = {
     ("step", 1): 0.1,
     ("ramp", 1): 0.1,
 }
-"""Most a held joint gives under 0.97 × T_max (measured: joint 0 10.6° for a step, while its
+"""Most a held joint gives under 0.97 × T_max (measured: joint 0 9.2° for a step, while its
 current comes up to the 700 mA limit, which the duty window never lets it pass, and the 0.023 kg·m²
 reflected inertia is braked by the 1.3 N·m between the load and the 8.5 N·m back-drive torque; a
 0.5 s ramp gives the loop time; joint 1's worm 0.04°, the Hall sensor's noise)."""
