@@ -60,6 +60,9 @@ class ProtectionLimits:
     seat_tolerance_rad: float = math.radians(1.0)
     reseat_speed_rad_s: float = math.radians(3.0)
     reseat_samples: int = 20
+    reseat_timeout_samples: int = 300
+    """Joint and drive at rest together, off the stops, for this many samples: re-seated in the
+    nearest groove even if the drive estimate disagrees (it cannot stay wrong for good)."""
     sensor_jump_rad: float = math.radians(5.0)
     sensor_jump_from_rad: float = math.radians(0.5)
     """An engaged joint that moved less than ``sensor_jump_from_rad`` in the sample before and then
@@ -147,6 +150,7 @@ class SlipDetector:
         "_last_angle",
         "_last_jump",
         "_last_velocity",
+        "_rest",
         "_still",
         "drive_rad",
         "limits",
@@ -168,6 +172,7 @@ class SlipDetector:
         """The drive's angle (joint side, rad; same origin as the joint at power-up)."""
         self._count = 0
         self._still = 0
+        self._rest = 0
         self._last_velocity = 0.0
         self._last_angle = 0.0
         self._last_jump = 0.0
@@ -222,6 +227,7 @@ class SlipDetector:
                     self.slipping = True
                     self._count = 0
                     self._still = 0
+                    self._rest = 0
                     self.slip_angle_rad = angle_rad
                     return 1
             else:
@@ -235,13 +241,17 @@ class SlipDetector:
         k = round(rel / self.pitch_rad)
         dev = rel - k * self.pitch_rad
         moving = velocity_rad_s - drive_speed_rad_s
-        if (
-            -lim.seat_tolerance_rad < dev < lim.seat_tolerance_rad
-            and -lim.reseat_speed_rad_s < moving < lim.reseat_speed_rad_s
-            and not at_stop
-        ):
+        together = -lim.reseat_speed_rad_s < moving < lim.reseat_speed_rad_s and not at_stop
+        # Joint and drive at rest together off the stops for long: the plunger is in a groove
+        # whatever the estimate says (it drifted, or a fixture placed the joint mid-slip).
+        self._rest = self._rest + 1 if together else 0
+        if self._rest >= lim.reseat_timeout_samples:
+            dev = 0.0
+            self._still = lim.reseat_samples
+        if -lim.seat_tolerance_rad < dev < lim.seat_tolerance_rad and together:
             self._still += 1
             if self._still >= lim.reseat_samples:
+                self._rest = 0
                 self.slipping = False
                 self._still = 0
                 self.offset_grooves = k
