@@ -109,3 +109,27 @@ def test_a_joint_placed_by_a_fixture_is_not_an_overload_and_stays_controllable()
         rig.run(1.0)
         for js in rig.finger_state(1).joints:
             assert abs(js.position_deg - 30.0) <= 0.1
+
+
+@pytest.mark.parametrize("joint", [0, 1])
+def test_a_stop_while_the_clutch_slips_still_ends_in_a_reseat(joint: int) -> None:
+    """A host stopping the finger mid-slip (bridge off: the drive no longer observable) must not
+    leave the joint flagged and released for good once the torque is gone."""
+    from protocol.host import FaultBits, JointMode, messages
+    from tools.characterize.rig import Rig
+
+    with Rig(1) as rig:
+        rig.command({(1, joint): (JointMode.POSITION, 20.0)})
+        rig.run(1.0)
+        rig.clear()
+        rig.faults.external_torque(1, joint, -1.4 * drives.t_max(joint))
+        rig.run(0.02)
+        rig.request(messages.Stop(slot=1, joint=255))
+        rig.run(0.1)
+        rig.faults.external_torque(1, joint, 0.0)
+        rig.run(1.0)
+        faults = [f.bits for _, f in rig.take(messages.Fault)]
+        assert faults and faults[-1] == FaultBits.NONE, faults
+        rig.command({(1, joint): (JointMode.POSITION, 20.0)})
+        rig.run(2.0)
+        assert abs(rig.finger_state(1).joints[joint].position_deg - 20.0) <= 0.1

@@ -146,7 +146,6 @@ class SlipDetector:
 
     __slots__ = (
         "_count",
-        "_drive_speed",
         "_last_angle",
         "_last_jump",
         "_last_velocity",
@@ -176,7 +175,6 @@ class SlipDetector:
         self._last_velocity = 0.0
         self._last_angle = 0.0
         self._last_jump = 0.0
-        self._drive_speed = 0.0
 
     def update(
         self, dt: float, angle_rad: float, velocity_rad_s: float, drive_speed_rad_s: float | None
@@ -187,10 +185,6 @@ class SlipDetector:
         it cannot be known (a back-drivable drive with its bridge off).
         """
         lim = self.limits
-        if drive_speed_rad_s is not None:
-            self._drive_speed = drive_speed_rad_s
-        elif not self.slipping:
-            self._drive_speed = 0.0
         accel = (velocity_rad_s - self._last_velocity) / dt
         self._last_velocity = velocity_rad_s
         offset = self.offset_grooves * self.pitch_rad
@@ -234,7 +228,10 @@ class SlipDetector:
                 self._count = 0
             return 0
         if drive_speed_rad_s is None:
-            drive_speed_rad_s = self._drive_speed  # e.g. a braking current off the ADC's scale
+            # Not observable (the bridge switched off while it slips, a braking current off the
+            # ADC's scale): the braked or coasting drive comes to rest within tens of ms; a
+            # speed carried on from before kept the estimate running for good.
+            drive_speed_rad_s = 0.0
         drive += drive_speed_rad_s * dt
         self.drive_rad = drive
         rel = angle_rad - drive
