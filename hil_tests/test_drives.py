@@ -228,4 +228,5 @@ def test_a_cylinder_grasp_at_the_current_limits_reports_no_overload(hand, sim) -
             )
     finally:
         events.close()
+        hand.move(pre, wait=True, timeout=8.0, tolerance_deg=0.5)  # open before the object goes
         sim.remove_object()
