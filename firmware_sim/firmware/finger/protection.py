@@ -11,15 +11,24 @@ All checks run once per 1 kHz sample on the firmware's own measurements.
   limit falls linearly to 30 % at 90 °C; at 90 °C the motor stops and the fault latches until the
   winding is below 60 °C (assumptions; the seed only says a temperature sensor protects the motor,
   3.1.2.1).
-* **Overload** (:class:`SlipDetector`): the plunger clutch slipping (seed 3.2.1). There is no
-  second encoder on the drive side, so the board infers the drive's speed from its motor's voltage
-  equation, ``ω_m = (V − R(T)·i)/k_e`` (the worm cannot be back-driven, so with the bridge off its
-  drive is known to stand still), and compares it with the joint speed the Hall sensor gives. A
-  joint running away from its drive by more than 40 °/s for 3 samples, or accelerating faster than
-  the engaged drive train physically can (800 rad/s²: the drive's reflected inertia limits an
-  engaged joint to a few hundred), has slipped. Once the joint has been still for 20 ms the plunger
-  has re-seated; the joint's travel since the slip, rounded to whole grooves, is the new offset
-  between joint and drive.
+* **Overload** (:class:`SlipDetector`): the plunger clutch slipping (seed 3.2.1), detected from
+  the clutch's own state: the angle between the joint and its drive. While the clutch is engaged
+  that angle is a whole number of grooves; when the plunger leaves its groove it changes, fast.
+  There is no second encoder on the drive side, so the board tracks the drive's angle from its
+  motor's voltage equation, ``ω_m = (V − R(T)·i)/k_e`` integrated over the samples (a worm with
+  its bridge off stands still: it cannot be back-driven), and re-anchors it slowly to the joint
+  while engaged (``anchor_time_s``: the estimate's drift is far below a slip's speed). The joint
+  more than ``slip_angle_rad`` away from its groove for ``slip_samples`` samples has slipped: the
+  board reports it once, and brakes the motor (bridge on, 0 V) so that the drive comes to rest and
+  stays observable. The plunger has re-seated when the joint sits within ``seat_tolerance_rad`` of
+  a groove, moving with the drive, for ``reseat_samples`` samples, off its end stops (resting on a
+  stop, the joint can sit at a groove's angle with the plunger still on the land). The new offset
+  (whole grooves) is kept. A back-drivable joint 0 with its bridge off (coasting) gives no drive
+  speed; there a slip is an acceleration the engaged train cannot have (the drive's reflected
+  inertia caps it at a few hundred rad/s² below T_max, a free link reaches about 20,000), away
+  from the end stops, where an impact decelerates any joint that fast.
+  One slip gives one slip event and one re-seat event, however long the overload lasts: the event
+  semantics the main board's Overload events (and the soak's overload injections) rely on.
 """
 
 from __future__ import annotations
@@ -38,11 +47,31 @@ class ProtectionLimits:
     stop_c: float = 90.0
     derate_floor: float = 0.3
     temperature_reset_c: float = 60.0
-    slip_speed_rad_s: float = math.radians(40.0)
-    slip_acceleration_rad_s2: float = 800.0
-    slip_samples: int = 3
+    slip_angle_rad: float = math.radians(2.0)
+    """About an eighth of the 15° groove pitch: far above the drive estimate's error and the Hall
+    sensor's (≤ 0.1° each), and what a slipping link covers in about a millisecond."""
+    slip_samples: int = 2
+    slip_acceleration_rad_s2: float = 2000.0
+    """Where the drive's speed is not known (joint 0 coasting, a current off the ADC's scale):
+    an engaged train below T_max stays under ~270 rad/s²; a free link accelerates at about
+    T_max/J_link ≈ 20,000 rad/s²."""
+    anchor_time_s: float = 0.5
+    """Time constant of the drive estimate's re-anchoring to the joint while engaged."""
+    seat_tolerance_rad: float = math.radians(1.0)
     reseat_speed_rad_s: float = math.radians(3.0)
     reseat_samples: int = 20
+    reseat_timeout_samples: int = 300
+    """Joint and drive at rest together, off the stops, for this many samples: re-seated in the
+    nearest groove even if the drive estimate disagrees (it cannot stay wrong for good)."""
+    sensor_jump_rad: float = math.radians(5.0)
+    sensor_jump_from_rad: float = math.radians(0.5)
+    """An engaged joint that moved less than ``sensor_jump_from_rad`` in the sample before and then
+    jumps by more than ``sensor_jump_rad`` in one sample has not slipped (a slip accelerates: its
+    first millisecond covers about 1°, the next ones 3°, 5°, …, and it is detected at 2°): the
+    sensor or a test fixture placed the joint (``FingerPlant.set_joint_angle``), and the drive
+    estimate re-anchors."""
+    end_stop_zone_rad: float = math.radians(92.5)
+    """Beyond this the joint rests on (or is at) its mechanical end stop (±93°, plant)."""
 
 
 class OverCurrentTrip:
@@ -112,12 +141,17 @@ class ThermalGuard:
 
 
 class SlipDetector:
-    """Overload (clutch slip) detection and re-seat tracking for one joint."""
+    """Overload (clutch slip) detection and re-seat tracking for one joint (see the module
+    docstring): a model of the clutch's state from the joint angle and the drive's estimate."""
 
     __slots__ = (
         "_count",
+        "_last_angle",
+        "_last_jump",
         "_last_velocity",
+        "_rest",
         "_still",
+        "drive_rad",
         "limits",
         "offset_grooves",
         "pitch_rad",
@@ -130,10 +164,17 @@ class SlipDetector:
         self.pitch_rad = groove_pitch_rad
         self.slipping = False
         self.offset_grooves = 0
+        """Grooves between joint and drive since power-up (the joint ahead in +q: positive)."""
         self.slip_angle_rad = 0.0
+        """Joint angle where the last slip began, rad."""
+        self.drive_rad: float | None = None
+        """The drive's angle (joint side, rad; same origin as the joint at power-up)."""
         self._count = 0
         self._still = 0
+        self._rest = 0
         self._last_velocity = 0.0
+        self._last_angle = 0.0
+        self._last_jump = 0.0
 
     def update(
         self, dt: float, angle_rad: float, velocity_rad_s: float, drive_speed_rad_s: float | None
@@ -146,29 +187,72 @@ class SlipDetector:
         lim = self.limits
         accel = (velocity_rad_s - self._last_velocity) / dt
         self._last_velocity = velocity_rad_s
+        offset = self.offset_grooves * self.pitch_rad
+        at_stop = angle_rad > lim.end_stop_zone_rad or angle_rad < -lim.end_stop_zone_rad
+        drive = self.drive_rad
+        jump = angle_rad - self._last_angle
+        still_before = -lim.sensor_jump_from_rad < self._last_jump < lim.sensor_jump_from_rad
+        self._last_angle = angle_rad
+        self._last_jump = jump
+        if drive is None or (
+            not self.slipping
+            and still_before
+            and (jump > lim.sensor_jump_rad or jump < -lim.sensor_jump_rad)
+        ):
+            drive = angle_rad - offset  # a jump no slip can make: re-anchor, do not count it
         if not self.slipping:
-            away = (
-                drive_speed_rad_s is not None
-                and abs(velocity_rad_s - drive_speed_rad_s) > lim.slip_speed_rad_s
-            )
-            if away or abs(accel) > lim.slip_acceleration_rad_s2:
+            if drive_speed_rad_s is None:
+                # Not observable (a coasting back-drivable drive, a current off the ADC's
+                # scale): the drive goes with the joint unless the joint accelerates as no
+                # engaged train can (an impact on an end stop aside).
+                a_max = lim.slip_acceleration_rad_s2
+                if at_stop or -a_max <= accel <= a_max:
+                    drive = angle_rad - offset
+            else:
+                drive += drive_speed_rad_s * dt
+            err = angle_rad - offset - drive
+            off = err > lim.slip_angle_rad or err < -lim.slip_angle_rad
+            if not off:
+                drive += err * (dt / lim.anchor_time_s)
+            self.drive_rad = drive
+            if off:
                 self._count += 1
                 if self._count >= lim.slip_samples:
                     self.slipping = True
                     self._count = 0
                     self._still = 0
-                    # The slip began a few samples ago, at about this angle minus its travel.
-                    self.slip_angle_rad = angle_rad - velocity_rad_s * dt * lim.slip_samples
+                    self._rest = 0
+                    self.slip_angle_rad = angle_rad
                     return 1
             else:
                 self._count = 0
             return 0
-        if abs(velocity_rad_s) < lim.reseat_speed_rad_s:
+        if drive_speed_rad_s is None:
+            # Not observable (the bridge switched off while it slips, a braking current off the
+            # ADC's scale): the braked or coasting drive comes to rest within tens of ms; a
+            # speed carried on from before kept the estimate running for good.
+            drive_speed_rad_s = 0.0
+        drive += drive_speed_rad_s * dt
+        self.drive_rad = drive
+        rel = angle_rad - drive
+        k = round(rel / self.pitch_rad)
+        dev = rel - k * self.pitch_rad
+        moving = velocity_rad_s - drive_speed_rad_s
+        together = -lim.reseat_speed_rad_s < moving < lim.reseat_speed_rad_s and not at_stop
+        # Joint and drive at rest together off the stops for long: the plunger is in a groove
+        # whatever the estimate says (it drifted, or a fixture placed the joint mid-slip).
+        self._rest = self._rest + 1 if together else 0
+        if self._rest >= lim.reseat_timeout_samples:
+            dev = 0.0
+            self._still = lim.reseat_samples
+        if -lim.seat_tolerance_rad < dev < lim.seat_tolerance_rad and together:
             self._still += 1
             if self._still >= lim.reseat_samples:
+                self._rest = 0
                 self.slipping = False
-                travel = angle_rad - self.slip_angle_rad
-                self.offset_grooves += round(travel / self.pitch_rad)
+                self._still = 0
+                self.offset_grooves = k
+                self.drive_rad = angle_rad - k * self.pitch_rad
                 return -1
         else:
             self._still = 0
