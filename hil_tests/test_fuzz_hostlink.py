@@ -68,3 +68,11 @@ def test_fuzz_host_link(emulated_hand, sim, transport, hil_metric) -> None:
         hand.set_report_rate(60)
         assert hand.versions().main
         hand.state()
+        # The fuzz's valid ConfigWrites with commit legitimately change a finger's stored
+        # configuration (a position slope of 1.25 once, which then reads joint 0 off its drive
+        # and latches OVERLOAD_J0): restore every finger's factory image, as a user would with
+        # `dorahand config reset`, so the tests after this one start from the factory state.
+        for finger in hand.fingers_present:
+            if finger != "palm":  # the palm board keeps no finger configuration
+                hand.config_reset(finger)
+        hand.reset()
