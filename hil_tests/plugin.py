@@ -68,9 +68,17 @@ DEFAULT_VARIANT = "3f"
 EMULATOR_KINDS = ("process", "inprocess")
 LAG_LIMIT_ENV = "DORAHAND_HIL_LAG_LIMIT_MS"
 """Environment variable read when ``--hil-lag-limit-ms`` is not given."""
-DEFAULT_LAG_LIMIT_MS = 1.0
-"""A test fails when its emulator fell further behind real time than this, ms (one period of the
-boards' 1 kHz: a missed tick)."""
+DEFAULT_LAG_LIMIT_MS = 50.0
+"""A test fails when its emulator fell further behind real time than this, ms: the real-time
+clock's own catch-up bound (``firmware_sim.runtime.realtime.DEFAULT_MAX_LAG_S``). Within it every
+late tick still runs, in order, so what the hand measures in its own time is exact and what the
+host measures on its clock is off by at most that much; beyond it the simulation slips and
+wall-clock figures are bent. Why not one 1 kHz period: on this project's 2-core VMs a bare
+``SCHED_FIFO`` 1 kHz loop with nothing else running starts ticks up to 7–11 ms late (22–48 ticks
+over 1 ms in 5 s), and the emulator on a quiet machine fell up to 35 ms behind in one test of the
+suite (measured 2026-12-18): a 1 ms limit failed every run. Set a stricter one with
+``--hil-lag-limit-ms`` on a machine that keeps real time; the late and missed tick counts are in
+each test's JUnit properties whatever the limit."""
 METRIC_PREFIX = "hil:"
 """Prefix of the JUnit properties this plugin records (``hil:<metric name>``)."""
 

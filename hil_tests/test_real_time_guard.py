@@ -2,7 +2,8 @@
 clock fails with "emulator fell N ms behind real time", however its own assertions went.
 
 Run as an inner pytest session with its own emulator (a ``dorahand-sim`` child), which the inner
-test freezes for 30 ms (SIGSTOP/SIGCONT: what a machine that takes the emulator's CPU does).
+test freezes for 120 ms (SIGSTOP/SIGCONT: what a machine that takes the emulator's CPU does),
+beyond the default 50 ms limit.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ INNER = textwrap.dedent(
     def test_frozen(emulated_hand):
         pid = emulated_hand.hand.proc.pid
         os.kill(pid, signal.SIGSTOP)
-        time.sleep(0.03)
+        time.sleep(0.12)
         os.kill(pid, signal.SIGCONT)
         time.sleep(0.2)
 
@@ -48,7 +49,7 @@ def test_a_test_whose_emulator_fell_behind_fails_saying_so(tmp_path: Path) -> No
     assert "ERROR at teardown of test_frozen" in text, text[-3000:]
     assert "emulator fell" in text and "ms behind real time during this test" in text
     behind = float(text.split("emulator fell ", 1)[1].split(" ms", 1)[0])
-    assert behind >= 25.0  # the 30 ms freeze, less the tick that was due just after it
+    assert behind >= 115.0  # the 120 ms freeze, less the tick that was due just after it
     # test_frozen's own call passed; test_counters too: the next test's window starts afresh
     assert "2 passed" in text and "1 error" in text, text[-1500:]
     assert "ERROR at teardown of test_counters" not in text
