@@ -135,7 +135,7 @@ def test_run_strategy_on_the_hand(peer: FakeHandPeer, capsys, tmp_path: Path) ->
 def test_config_read_write_save_load_diff(peer: FakeHandPeer, capsys, tmp_path: Path) -> None:
     u = ["--url", peer.url]
     code, out, _ = _run(capsys, *u, "config", "diff", "left")
-    assert code == 0 and "same as the factory defaults" in out
+    assert code == 0 and "same as the catalogue's template values" in out
     assert _run(capsys, *u, "config", "write", "left", "j0.current.max_current=650")[0] == 0
     code, out, _ = _run(capsys, *u, "config", "diff", "left")
     assert "j0.current.max_current: 650" in out

@@ -42,7 +42,11 @@ def add_subparser(subparsers: Any) -> None:
     ld.add_argument("--finger", help="the board to write (default: the one named in the file)")
     ld.add_argument("--no-save", action="store_true", help="do not store it in flash")
     add_take_over(ld)
-    d = actions.add_parser("diff", help="parameters that differ from the factory defaults")
+    d = actions.add_parser(
+        "diff",
+        help="parameters that differ from the catalogue's template values (a board fresh from "
+        "the factory also lists its own calibration)",
+    )
     d.add_argument("source", help="a board (palm, left, …) or a JSON configuration file")
     d.add_argument("--json", action="store_true", help="print one JSON object")
     rs = actions.add_parser(
@@ -114,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
             ]
         )
     elif not diffs:
-        print("same as the factory defaults")
+        print("same as the catalogue's template values")
     else:
         for d in diffs:
             print(d)
