@@ -31,6 +31,9 @@ DEFAULT_PORT = 8020
 LOOPBACK = "127.0.0.1"
 """Where the studio listens unless told otherwise."""
 
+LISTEN_BACKLOG = 64
+"""Connections the kernel queues while the server starts or is busy (a few pages and tests)."""
+
 START_TIMEOUT_S = 10.0
 """How long starting the server may take, s."""
 
@@ -83,6 +86,9 @@ class StudioServer:
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self._sock.bind((host, port))
+            # listen now, not when uvicorn starts: a browser or client told the address (the
+            # CLI prints it at once) queues until the server accepts instead of being refused
+            self._sock.listen(LISTEN_BACKLOG)
         except OSError as exc:
             self._sock.close()
             self.studio.close()
