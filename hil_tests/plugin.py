@@ -33,9 +33,10 @@ Fixtures:
   external hand), for tests that look inside it (error counters, sessions).
 
 Real time that says when it is not: every test that uses the emulator fails, after it ran, with
-"emulator fell N ms behind real time" when the emulator's ticks started more than
-``--hil-lag-limit-ms`` late (or it slipped) during the test; its JUnit properties say how many
-task ticks were late and missed.
+"emulator fell N ms behind real time" when the emulator slipped (fell beyond its 50 ms catch-up
+bound and lost wall-clock time) for more than :data:`SLIP_SHARE_LIMIT` of the test's duration,
+or, with ``--hil-lag-limit-ms``, when it fell further behind than that; its JUnit properties say
+how many task ticks were late and missed and the largest lag.
 
 Under pytest-xdist the plugin runs every test that uses its emulator on one worker (it turns
 ``--dist load`` into ``loadgroup``, the same for all other tests): one real-time emulator at a time.
@@ -50,6 +51,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,17 +70,21 @@ DEFAULT_VARIANT = "3f"
 EMULATOR_KINDS = ("process", "inprocess")
 LAG_LIMIT_ENV = "DORAHAND_HIL_LAG_LIMIT_MS"
 """Environment variable read when ``--hil-lag-limit-ms`` is not given."""
-DEFAULT_LAG_LIMIT_MS = 50.0
-"""A test fails when its emulator fell further behind real time than this, ms: the real-time
-clock's own catch-up bound (``firmware_sim.runtime.realtime.DEFAULT_MAX_LAG_S``). Within it every
-late tick still runs, in order, so what the hand measures in its own time is exact and what the
-host measures on its clock is off by at most that much; beyond it the simulation slips and
-wall-clock figures are bent. Why not one 1 kHz period: on this project's 2-core VMs a bare
-``SCHED_FIFO`` 1 kHz loop with nothing else running starts ticks up to 7–11 ms late (22–48 ticks
-over 1 ms in 5 s), and the emulator on a quiet machine fell up to 35 ms behind in one test of the
-suite (measured 2026-12-18): a 1 ms limit failed every run. Set a stricter one with
-``--hil-lag-limit-ms`` on a machine that keeps real time; the late and missed tick counts are in
-each test's JUnit properties whatever the limit."""
+DEFAULT_LAG_LIMIT_MS: float | None = None
+"""Without ``--hil-lag-limit-ms`` (or its environment variable) no lag limit applies: the guard
+is the slip share below. Within the real-time clock's catch-up bound (50 ms,
+``firmware_sim.runtime.realtime.DEFAULT_MAX_LAG_S``) every late tick still runs, in order, so what
+the hand measures in its own time is exact and the host sees it at most that much late; a lag by
+itself bends no figure. Why no default lag limit: on this project's 2-core VMs a bare
+``SCHED_FIFO`` 1 kHz loop with nothing else running starts ticks up to 7–11 ms late, and on a quiet
+machine the emulator fell 35–52 ms behind in single tests of the suite (measured 2026-12-18), so a
+1 ms or even a 50 ms limit failed whole runs. Set one on a machine that keeps real time; the late
+and missed tick counts and the lag are in each test's JUnit properties whatever the limit."""
+
+SLIP_SHARE_LIMIT = 0.005
+"""A test fails when its emulator slipped (lost wall-clock time beyond its catch-up bound) for
+more than this share of the test's duration: 0.5 %, a quarter of the ±2 % the report-rate figures
+allow, the largest bend of a host-clock figure the suite tolerates."""
 METRIC_PREFIX = "hil:"
 """Prefix of the JUnit properties this plugin records (``hil:<metric name>``)."""
 
@@ -115,7 +121,7 @@ class HilRun:
     variant: str
     summary_path: Path | None
     emulator_kind: str = "process"
-    lag_limit_ms: float = DEFAULT_LAG_LIMIT_MS
+    lag_limit_ms: float | None = DEFAULT_LAG_LIMIT_MS
     emulator: EmulatedHand | None = None
     emulator_error: BaseException | None = None
     metrics: list[Metric] = field(default_factory=list)
@@ -170,8 +176,9 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         type=float,
         default=None,
         metavar="MS",
-        help="fail a test whose emulator fell more than MS behind real time (default "
-        f"${LAG_LIMIT_ENV}, else 1: one missed 1 kHz tick)",
+        help="also fail a test whose emulator fell more than MS behind real time (default "
+        f"${LAG_LIMIT_ENV}, else none: a test fails only when its emulator slipped for more "
+        f"than {SLIP_SHARE_LIMIT:.1%} of its duration)",
     )
     group.addoption(
         "--hil-summary",
@@ -202,7 +209,7 @@ def pytest_configure(config: pytest.Config) -> None:
         config.option.dist = "loadgroup"
 
 
-def _lag_limit(config: pytest.Config) -> float:
+def _lag_limit(config: pytest.Config) -> float | None:
     given = config.getoption("hil_lag_limit_ms")
     if given is not None:
         return float(given)
@@ -364,7 +371,9 @@ def _emulator_real_time(request: pytest.FixtureRequest) -> Iterator[None]:
         return
     emu = run.emulator
     before = emu.timing(window=True) if emu is not None else None
+    started = time.monotonic()
     yield
+    duration_ms = (time.monotonic() - started) * 1000.0
     emu = run.emulator
     if emu is None or emu.hand.clock_error is not None:
         return
@@ -385,11 +394,15 @@ def _emulator_real_time(request: pytest.FixtureRequest) -> Iterator[None]:
         node.user_properties.append(
             (f"{METRIC_PREFIX}{name}", json.dumps({"value": str(value), "unit": unit, "limit": ""}))
         )
-    if behind > run.lag_limit_ms:
+    slip_limit_ms = SLIP_SHARE_LIMIT * duration_ms
+    limits = [f"slip limit {slip_limit_ms:.1f} ms, {SLIP_SHARE_LIMIT:.1%} of {duration_ms:.0f} ms"]
+    if run.lag_limit_ms is not None:
+        limits.append(f"lag limit {run.lag_limit_ms:g} ms")
+    if slipped > slip_limit_ms or (run.lag_limit_ms is not None and behind > run.lag_limit_ms):
         pytest.fail(
             f"emulator fell {behind:.1f} ms behind real time during this test "
-            f"({missed} task ticks missed, {late} late, {slipped:.1f} ms slipped; limit "
-            f"{run.lag_limit_ms:g} ms): its timing figures are not trustworthy",
+            f"({missed} task ticks missed, {late} late, {slipped:.1f} ms slipped; "
+            f"{'; '.join(limits)}): its timing figures are not trustworthy",
             pytrace=False,
         )
 

@@ -2,8 +2,8 @@
 clock fails with "emulator fell N ms behind real time", however its own assertions went.
 
 Run as an inner pytest session with its own emulator (a ``dorahand-sim`` child), which the inner
-test freezes for 120 ms (SIGSTOP/SIGCONT: what a machine that takes the emulator's CPU does),
-beyond the default 50 ms limit.
+test freezes for 120 ms (SIGSTOP/SIGCONT: what a machine that takes the emulator's CPU does):
+beyond its 50 ms catch-up bound the simulation slips about 70 ms in a test of about 0.3 s.
 """
 
 from __future__ import annotations
