@@ -178,7 +178,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
         metavar="MS",
         help="also fail a test whose emulator fell more than MS behind real time (default "
         f"${LAG_LIMIT_ENV}, else none: a test fails only when its emulator slipped for more "
-        f"than {SLIP_SHARE_LIMIT:.1%} of its duration)",
+        f"than {SLIP_SHARE_LIMIT * 100:g} %% of its duration)",
     )
     group.addoption(
         "--hil-summary",
