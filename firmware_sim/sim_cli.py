@@ -385,8 +385,10 @@ def describe_timing(s: LatenessSummary) -> str:
 
 
 class TimingWatch:
-    """Logs the real-time counters every :data:`TIMING_LOG_PERIOD_S` (INFO, shown with ``-v``)
-    and warns as soon as the emulator missed ticks or slipped behind the wall clock."""
+    """Logs the real-time counters every :data:`TIMING_LOG_PERIOD_S` (INFO, shown with ``-v``),
+    missed ticks as soon as they happen (INFO: every one still ran, in order, within the clock's
+    catch-up bound; on a 2-core VM they come every few hundred ms, which as warnings buried the
+    demo's output), and warns when the simulation slipped behind the wall clock (time lost)."""
 
     def __init__(self, hand: VirtualHand) -> None:
         self.hand = hand
@@ -400,7 +402,8 @@ class TimingWatch:
             return
         missed, slipped = stats.missed_ticks, stats.slipped_ns / 1e9  # cheap: no percentiles
         if missed > self._missed or slipped > self._slipped:
-            log.warning(
+            log.log(
+                logging.WARNING if slipped > self._slipped else logging.INFO,
                 "real time not kept: %d more task ticks missed, %.1f ms more slipped "
                 "(%d ticks, %d late, %d missed, %.1f ms slipped in all)",
                 missed - self._missed,
